@@ -1,0 +1,28 @@
+"""A uniformly random policy with the Stable-Baselines3 ``predict`` signature (a smoke-test baseline)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+class RandomAgent:
+    """Samples actions uniformly from [-1, 1]^2 with its own seeded generator.
+
+    Args:
+        seed: Seed of the agent's generator (same seed, same actions).
+    """
+
+    def __init__(self, seed: int | None = None) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self, seed: int | None = None) -> None:
+        """Reseed the generator (a new episode)."""
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = False) -> tuple[np.ndarray, Any]:
+        """Return a random normalized action (v, omega) and the unchanged state."""
+        return self.rng.uniform(-1.0, 1.0, 2).astype(np.float32), state

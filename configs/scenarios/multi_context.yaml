@@ -1,0 +1,16 @@
+# usan/MultiContext-v0: one building (corridor, gallery, lobby with a group, vending area with a
+# queue, kitchen); the goal is a tour of waypoints through all of them (the paper's route).
+name: multi_context
+description: One building chaining the contexts; a tour of waypoints through all of them.
+layout:
+  kind: building
+  corridor_length: [10.0, 12.0]
+  corridor_width: [2.2, 2.8]
+  room_length: [8.0, 9.0]
+  room_width: [7.0, 8.0]
+  group_members: [3, 5]
+  queue_members: [3, 5]
+people:
+  queue_service_time: [20.0, 30.0]
+task:
+  max_episode_steps: 1500

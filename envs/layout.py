@@ -1,0 +1,220 @@
+"""The static description of one episode's world, in plain numpy: what the simulator builds.
+
+A scenario's layout builder (``usan_gym.envs.layouts``) samples a :class:`Layout` from the scenario and
+the episode's generator; the PyBullet world, the people, the metrics and the top-down renderer all
+read this one object, so they never disagree about where a wall or an activity zone is.
+Coordinates are world-frame metres, angles radians, yaw measured counter-clockwise from +x.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from usan_gym.geometry import box_corners, points_in_polygon, polygon_edges
+from usan_gym.types import Context
+
+#: Box kinds. Every kind but "floor" collides and is seen by the laser.
+BOX_KINDS: tuple[str, ...] = ("wall", "furniture", "artwork", "vending_machine", "floor")
+
+#: Person behaviours (DESIGN section 4).
+BEHAVIOURS: tuple[str, ...] = ("social_force", "spectator", "machine_user", "o_formation", "queue", "static")
+
+TASKS: tuple[str, ...] = ("pass", "join_group", "join_queue")
+
+
+@dataclass
+class Box:
+    """An axis-aligned-in-its-own-frame box: wall, furniture, artwork, vending machine or floor tile.
+
+    Attributes:
+        kind: One of :data:`BOX_KINDS`.
+        center: (x, y, z) of the box centre [m].
+        size: Full extents (sx, sy, sz) along the box's own axes [m].
+        yaw: Orientation about z [rad].
+        color: RGBA in [0, 1].
+        texture: Name of a procedural texture style ("stripes", "checker", "noise", "blobs",
+            "gradient", "painting") or None for a plain colour.
+        name: Free label for debugging and rendering.
+    """
+
+    kind: str
+    center: tuple[float, float, float]
+    size: tuple[float, float, float]
+    yaw: float = 0.0
+    color: tuple[float, float, float, float] = (0.8, 0.8, 0.8, 1.0)
+    texture: str | None = None
+    name: str = ""
+
+    def footprint(self) -> np.ndarray:
+        """Corners (4, 2) of the box's floor footprint [m], counter-clockwise."""
+        return box_corners(np.asarray(self.center[:2]), np.asarray(self.size[:2]), self.yaw)
+
+    @property
+    def collides(self) -> bool:
+        """Whether the box is a physical obstacle (floors are visual only)."""
+        return self.kind != "floor"
+
+
+@dataclass
+class Region:
+    """A labelled area of the map. Later regions in :attr:`Layout.regions` take precedence."""
+
+    name: str
+    context: Context
+    polygon: np.ndarray  # (n, 2) [m]
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """Bool mask of which points (..., 2) lie inside."""
+        return points_in_polygon(points, self.polygon)
+
+
+@dataclass
+class PersonSpec:
+    """One person at the start of an episode.
+
+    Attributes:
+        behaviour: One of :data:`BEHAVIOURS`.
+        position: (2,) start position [m].
+        heading: Start heading [rad].
+        speed: Preferred walking speed [m/s] (walkers, leaving queue heads).
+        waypoints: (n, 2) points a ``social_force`` walker visits in turn [m]; it stops at the last.
+        attends: Index into :attr:`Layout.boxes` of the artwork / machine a spectator or machine user
+            faces, or None.
+        group: Index into :attr:`Layout.groups` for O-formation members.
+        queue: Index into :attr:`Layout.queues` for queue members.
+        queue_index: Place in the queue, 0 = head (being served).
+        color_seed: Integer the world uses to pick this person's clothes colours.
+    """
+
+    behaviour: str
+    position: np.ndarray
+    heading: float
+    speed: float = 1.0
+    waypoints: np.ndarray | None = None
+    attends: int | None = None
+    group: int | None = None
+    queue: int | None = None
+    queue_index: int | None = None
+    color_seed: int = 0
+
+
+@dataclass
+class Group:
+    """An O-formation: members on a circle facing its centre, with an opening.
+
+    Attributes:
+        center: (2,) O-space centre [m].
+        radius: Radius of the circle the members stand on [m].
+        members: Indices into :attr:`Layout.people`.
+        o_space_radius: Radius of the O-space (the inner circle nobody but members may enter) [m].
+        social_goal: (x, y, yaw): the free slot at the bisector of the largest gap, facing the centre.
+    """
+
+    center: np.ndarray
+    radius: float
+    members: list[int]
+    o_space_radius: float
+    social_goal: np.ndarray
+
+
+@dataclass
+class Queue:
+    """A line of people waiting at a service point (a vending machine).
+
+    Attributes:
+        members: Indices into :attr:`Layout.people`, head first.
+        service_point: (2,) where the head stands to be served [m].
+        axis: (2,) unit vector from the head towards the tail.
+        spacing: Distance between consecutive members [m].
+        machine: Index into :attr:`Layout.boxes` of the machine served.
+    """
+
+    members: list[int]
+    service_point: np.ndarray
+    axis: np.ndarray
+    spacing: float
+    machine: int | None = None
+
+
+@dataclass
+class ActivityZone:
+    """The area between a person and the object they attend to (DESIGN section 5).
+
+    Attributes:
+        person: Index into :attr:`Layout.people`.
+        box: Index into :attr:`Layout.boxes` of the attended object.
+        polygon: (4, 2) quadrilateral spanning the person and the object's width plus a margin [m].
+    """
+
+    person: int
+    box: int
+    polygon: np.ndarray
+
+
+@dataclass
+class Corridor:
+    """A straight hallway section, for the stay-on-the-right metric.
+
+    Attributes:
+        start: (2,) one end of the centre line [m].
+        end: (2,) the other end [m].
+        width: Wall-to-wall width [m].
+    """
+
+    start: np.ndarray
+    end: np.ndarray
+    width: float
+
+    @property
+    def polygon(self) -> np.ndarray:
+        """The corridor's floor area (4, 2) [m]."""
+        d = self.end - self.start
+        length = float(np.linalg.norm(d))
+        center = 0.5 * (self.start + self.end)
+        return box_corners(center, np.array([length, self.width]), float(np.arctan2(d[1], d[0])))
+
+
+@dataclass
+class Layout:
+    """Everything static about one episode (see module docstring)."""
+
+    bounds: tuple[float, float, float, float]  # xmin, ymin, xmax, ymax [m]
+    boxes: list[Box]
+    regions: list[Region]
+    people: list[PersonSpec]
+    robot_start: np.ndarray  # (x, y, yaw)
+    waypoints: np.ndarray  # (n, 2): the tour; the last one is the final goal
+    task: str = "pass"
+    groups: list[Group] = field(default_factory=list)
+    queues: list[Queue] = field(default_factory=list)
+    activity_zones: list[ActivityZone] = field(default_factory=list)
+    corridors: list[Corridor] = field(default_factory=list)
+    default_context: Context = Context.OTHER
+
+    def obstacle_segments(self) -> np.ndarray:
+        """Edges (S, 2, 2) of every colliding box's footprint [m]."""
+        edges = [polygon_edges(b.footprint()) for b in self.boxes if b.collides]
+        return np.concatenate(edges, axis=0) if edges else np.zeros((0, 2, 2))
+
+    def wall_segments(self) -> np.ndarray:
+        """Edges (S, 2, 2) of the walls' footprints only (for occlusion) [m]."""
+        edges = [polygon_edges(b.footprint()) for b in self.boxes if b.kind == "wall"]
+        return np.concatenate(edges, axis=0) if edges else np.zeros((0, 2, 2))
+
+    def context_at(self, point: np.ndarray) -> Context:
+        """Ground-truth context at a point: the last region containing it, else the default."""
+        for region in reversed(self.regions):
+            if bool(region.contains(np.asarray(point, dtype=np.float64))):
+                return region.context
+        return self.default_context
+
+    def visual_context_at(self, point: np.ndarray) -> Context:
+        """Like :meth:`context_at` but ignoring group/queue regions (what a camera can tell)."""
+        for region in reversed(self.regions):
+            if region.context in (Context.O_FORMATION, Context.QUEUE):
+                continue
+            if bool(region.contains(np.asarray(point, dtype=np.float64))):
+                return region.context
+        return self.default_context

@@ -1,0 +1,284 @@
+"""A small facade over one PyBullet DIRECT client: builds a :class:`Layout`, moves bodies, senses.
+
+Every PyBullet call passes this world's client id, so many worlds can live in one process. The
+robot and the people are kinematic: their poses are pushed each control step and PyBullet's
+collision detection decides whether the robot touches anything (real shapes, real contacts).
+Images come from the Tiny renderer (no GPU, no window).
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+
+from usan_gym.scenario import AppearanceConfig, CameraConfig, LaserConfig
+from usan_gym.types import DETECTION_CLASSES
+
+from .layout import Layout
+from .textures import generate_texture, write_texture
+
+PARKED_Z = -50.0  # where people who left the scene are kept, out of every sensor's reach
+PERSON_HEIGHT = 1.75
+LEG_RADIUS = 0.07
+LEG_OFFSET = 0.11
+TEXTURE_SIZE = 64
+
+
+@dataclass
+class Lighting:
+    """Per-episode light for the camera (Tiny renderer parameters)."""
+
+    direction: tuple[float, float, float]
+    color: tuple[float, float, float]
+    ambient: float
+    diffuse: float
+
+
+def sample_lighting(appearance: AppearanceConfig, rng: np.random.Generator) -> Lighting:
+    """Draw the episode's light from the scenario's ranges."""
+    azimuth = rng.uniform(0, 2 * np.pi)
+    elevation = np.radians(appearance.light_elevation.sample(rng))
+    direction = (np.cos(azimuth) * np.cos(elevation), np.sin(azimuth) * np.cos(elevation), np.sin(elevation))
+    warmth = rng.uniform(-0.1, 0.1)
+    return Lighting(
+        direction=tuple(float(v) for v in direction),
+        color=(1.0, float(1.0 - abs(warmth) * 0.5), float(1.0 - warmth)),
+        ambient=appearance.light_ambient.sample(rng),
+        diffuse=appearance.light_diffuse.sample(rng),
+    )
+
+
+def _person_colors(seed: int) -> list[list[float]]:
+    """Clothes and skin colours of one person (legs, legs, torso, head, arms)."""
+    rng = np.random.default_rng(seed)
+    trousers = [*rng.uniform(0.05, 0.6, 3), 1.0]
+    shirt = [*rng.uniform(0.1, 0.95, 3), 1.0]
+    skin_tone = rng.uniform(0.3, 0.95)
+    skin = [skin_tone, skin_tone * 0.78, skin_tone * 0.62, 1.0]
+    return [trousers, trousers, shirt, skin, shirt]
+
+
+class World:
+    """The PyBullet side of one env. Create once, :meth:`build` per episode, :meth:`close` at the end."""
+
+    def __init__(self, camera: CameraConfig, laser: LaserConfig, robot_radius: float) -> None:
+        self.client = p.connect(p.DIRECT)
+        if self.client < 0:
+            raise RuntimeError("PyBullet could not open a DIRECT client")
+        self.camera_config = camera
+        self.laser_config = laser
+        self.robot_radius = robot_radius
+        self._texture_dir = Path(tempfile.mkdtemp(prefix="usan_gym_textures_"))
+        self.robot_id = -1
+        self.person_ids: list[int] = []
+        self.body_class = np.full(1, -1, dtype=np.int64)
+        self.person_body_set: set[int] = set()
+        self.lighting = Lighting((0.3, 0.3, 1.0), (1, 1, 1), 0.6, 0.5)
+        self.camera_height = camera.mount_height
+        self.camera_pitch = np.radians(camera.pitch)
+        angles = np.radians(np.linspace(-laser.fov / 2, laser.fov / 2, laser.beams))
+        self._beam_dirs = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+        self._projection = p.computeProjectionMatrixFOV(
+            fov=float(np.degrees(2 * np.arctan(np.tan(np.radians(camera.hfov) / 2) * camera.height / camera.width))),
+            aspect=camera.width / camera.height, nearVal=camera.near, farVal=camera.far,
+        )
+        self._parked_pose = ([0.0, 0.0, PARKED_Z], [0.0, 0.0, 0.0, 1.0])
+        self._people_visible: np.ndarray = np.zeros(0, dtype=bool)
+
+    # ------------------------------------------------------------------ building
+    def build(self, layout: Layout, rng: np.random.Generator, appearance: AppearanceConfig) -> None:
+        """Replace the scene by ``layout``'s: static boxes, the robot and one body per person."""
+        c = self.client
+        p.resetSimulation(physicsClientId=c)
+        p.setGravity(0, 0, 0, physicsClientId=c)
+        for f in self._texture_dir.glob("*.png"):
+            f.unlink()
+        classes: dict[int, int] = {}
+        texture_cache: dict[str, int] = {}
+        for i, box in enumerate(layout.boxes):
+            half = [s / 2 for s in box.size]
+            vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=list(box.color), physicsClientId=c)
+            col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=c) if box.collides else -1
+            quat = p.getQuaternionFromEuler([0, 0, box.yaw])
+            body = p.createMultiBody(0, col, vis, list(box.center), quat, physicsClientId=c)
+            if box.texture is not None:
+                tex = self._texture(box.texture, rng, f"b{i}", texture_cache)
+                # Textures are tinted by the colour: keep the base colour light so the pattern shows.
+                p.changeVisualShape(body, -1, textureUniqueId=tex, rgbaColor=[*np.clip(
+                    np.asarray(box.color[:3]) * 0.5 + 0.5, 0, 1), 1.0], physicsClientId=c)
+            if box.kind in DETECTION_CLASSES:
+                classes[body] = DETECTION_CLASSES.index(box.kind)
+        self.robot_id = self._make_robot()
+        self.person_ids = [self._make_person(spec.color_seed) for spec in layout.people]
+        for pid in self.person_ids:
+            classes[pid] = DETECTION_CLASSES.index("person")
+        self.person_body_set = set(self.person_ids)
+        n = max([self.robot_id, *self.person_ids, *classes.keys()]) + 1
+        self.body_class = np.full(n, -1, dtype=np.int64)
+        for body, cls in classes.items():
+            self.body_class[body] = cls
+        self._people_visible = np.ones(len(self.person_ids), dtype=bool)
+        self.lighting = sample_lighting(appearance, rng)
+        cam = self.camera_config
+        self.camera_height = cam.mount_height + rng.uniform(-1, 1) * cam.mount_height_jitter
+        self.camera_pitch = np.radians(cam.pitch + rng.uniform(-1, 1) * cam.pitch_jitter)
+
+    def _texture(self, style: str, rng: np.random.Generator, name: str, cache: dict[str, int]) -> int:
+        """Load a freshly generated texture; wall/floor styles are shared per episode, objects are unique."""
+        shared = style not in ("painting", "machine")
+        if shared and style in cache:
+            return cache[style]
+        path = write_texture(generate_texture(style, rng, TEXTURE_SIZE), self._texture_dir, name)
+        tex = p.loadTexture(str(path), physicsClientId=self.client)
+        if shared:
+            cache[style] = tex
+        return tex
+
+    def _make_robot(self) -> int:
+        """Pioneer 3-DX: a red body on two wheels with a caster; collision = the footprint cylinder."""
+        c = self.client
+        r = self.robot_radius
+        col = p.createCollisionShape(p.GEOM_CYLINDER, radius=r, height=0.3, physicsClientId=c)
+        vis = p.createVisualShapeArray(
+            shapeTypes=[p.GEOM_BOX, p.GEOM_CYLINDER, p.GEOM_CYLINDER, p.GEOM_BOX, p.GEOM_BOX],
+            halfExtents=[[0.2275, 0.1905, 0.09], [0, 0, 0], [0, 0, 0], [0.2, 0.17, 0.01], [0.03, 0.03, 0.4]],
+            radii=[0, 0.0975, 0.0975, 0, 0], lengths=[0, 0.05, 0.05, 0, 0],
+            rgbaColors=[[0.75, 0.08, 0.08, 1], [0.05, 0.05, 0.05, 1], [0.05, 0.05, 0.05, 1],
+                        [0.1, 0.1, 0.1, 1], [0.3, 0.3, 0.3, 1]],
+            visualFramePositions=[[0, 0, 0.0], [0, 0.21, -0.05], [0, -0.21, -0.05], [0, 0, 0.1], [0.1, 0, 0.5]],
+            visualFrameOrientations=[[0, 0, 0, 1], p.getQuaternionFromEuler([np.pi / 2, 0, 0]),
+                                     p.getQuaternionFromEuler([np.pi / 2, 0, 0]), [0, 0, 0, 1], [0, 0, 0, 1]],
+            physicsClientId=c,
+        )
+        return p.createMultiBody(1.0, col, vis, [0, 0, 0.15], physicsClientId=c)
+
+    def _make_person(self, color_seed: int) -> int:
+        """A person: two legs (what the laser sees), torso, head and arms (what the camera sees)."""
+        c = self.client
+        leg_len, torso_h = 0.85, 0.6
+        shapes = [p.GEOM_CYLINDER, p.GEOM_CYLINDER, p.GEOM_BOX, p.GEOM_SPHERE, p.GEOM_BOX]
+        half = [[0, 0, 0], [0, 0, 0], [0.12, 0.21, torso_h / 2], [0, 0, 0], [0.06, 0.27, 0.27]]
+        radii = [LEG_RADIUS, LEG_RADIUS, 0, 0.11, 0]
+        lengths = [leg_len, leg_len, 0, 0, 0]
+        pos = [[0, LEG_OFFSET, leg_len / 2], [0, -LEG_OFFSET, leg_len / 2], [0, 0, leg_len + torso_h / 2],
+               [0, 0, leg_len + torso_h + 0.14], [0, 0, leg_len + torso_h / 2 + 0.02]]
+        vis = p.createVisualShapeArray(shapes, halfExtents=half, radii=radii, lengths=lengths,
+                                       rgbaColors=_person_colors(color_seed), visualFramePositions=pos,
+                                       physicsClientId=c)
+        col = p.createCollisionShapeArray(shapes[:3], halfExtents=half[:3], radii=radii[:3], lengths=lengths[:3],
+                                          collisionFramePositions=pos[:3], physicsClientId=c)
+        return p.createMultiBody(1.0, col, vis, [0, 0, PARKED_Z], physicsClientId=c)
+
+    # ------------------------------------------------------------------ moving
+    def set_robot_pose(self, pose: np.ndarray) -> None:
+        """Place the robot at (x, y, yaw)."""
+        quat = p.getQuaternionFromEuler([0, 0, float(pose[2])])
+        p.resetBasePositionAndOrientation(self.robot_id, [float(pose[0]), float(pose[1]), 0.15], quat,
+                                          physicsClientId=self.client)
+
+    def set_people(self, positions: np.ndarray, headings: np.ndarray, active: np.ndarray) -> None:
+        """Push every person's pose; inactive people are parked far below the floor."""
+        c = self.client
+        half = 0.5 * headings
+        quats = np.stack([np.zeros_like(half), np.zeros_like(half), np.sin(half), np.cos(half)], axis=1)
+        for i, pid in enumerate(self.person_ids):
+            if active[i]:
+                p.resetBasePositionAndOrientation(pid, [float(positions[i, 0]), float(positions[i, 1]), 0.0],
+                                                  quats[i].tolist(), physicsClientId=c)
+            elif self._people_visible[i]:
+                p.resetBasePositionAndOrientation(pid, *self._parked_pose, physicsClientId=c)
+        self._people_visible = np.asarray(active, dtype=bool).copy()
+
+    def robot_contacts(self) -> tuple[bool, bool]:
+        """Whether the robot touches (a person, an obstacle) now, from PyBullet's collision detection."""
+        p.performCollisionDetection(physicsClientId=self.client)
+        hit_person = hit_obstacle = False
+        for contact in p.getContactPoints(bodyA=self.robot_id, physicsClientId=self.client):
+            if contact[8] > 1e-4:  # contact distance: positive = not touching yet
+                continue
+            if contact[2] in self.person_body_set:
+                hit_person = True
+            else:
+                hit_obstacle = True
+        return hit_person, hit_obstacle
+
+    # ------------------------------------------------------------------ sensing
+    def scan(self, pose: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Laser ranges (N,) [m] from the robot centre, one ``rayTestBatch``; no return reads range_max."""
+        cfg = self.laser_config
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        dirs = self._beam_dirs @ np.array([[c, s], [-s, c]])
+        start_r = self.robot_radius + 0.01  # start outside the robot's own body
+        z = cfg.mount_height
+        origin = np.array([pose[0], pose[1]])
+        froms = np.column_stack([origin + start_r * dirs, np.full(len(dirs), z)])
+        tos = np.column_stack([origin + cfg.range_max * dirs, np.full(len(dirs), z)])
+        hits = p.rayTestBatch(froms, tos, physicsClientId=self.client)
+        fraction = np.fromiter((h[2] for h in hits), dtype=np.float64, count=len(hits))
+        ranges = start_r + fraction * (cfg.range_max - start_r)
+        if cfg.noise_std > 0:
+            ranges = ranges + rng.normal(0.0, cfg.noise_std, len(ranges)) * (fraction < 1.0)
+        return np.clip(ranges, 0.0, cfg.range_max).astype(np.float32)
+
+    def camera_image(self, pose: np.ndarray, segmentation: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """Render the robot camera: RGB (H, W, 3) uint8 and, when asked, the body-id buffer (H, W)."""
+        cfg = self.camera_config
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        eye = [pose[0] + 0.1 * c, pose[1] + 0.1 * s, self.camera_height]
+        drop = np.tan(self.camera_pitch)
+        target = [eye[0] + c, eye[1] + s, eye[2] - drop]
+        view = p.computeViewMatrix(eye, target, [0, 0, 1], physicsClientId=self.client)
+        light = self.lighting
+        flags = 0 if segmentation else p.ER_NO_SEGMENTATION_MASK
+        _, _, rgba, _, seg = p.getCameraImage(
+            cfg.width, cfg.height, view, self._projection, lightDirection=list(light.direction),
+            lightColor=list(light.color), lightAmbientCoeff=light.ambient, lightDiffuseCoeff=light.diffuse,
+            lightSpecularCoeff=0.05, shadow=0, renderer=p.ER_TINY_RENDERER, flags=flags,
+            physicsClientId=self.client,
+        )
+        rgb = np.asarray(rgba, dtype=np.uint8).reshape(cfg.height, cfg.width, 4)[..., :3]
+        seg_arr = np.asarray(seg, dtype=np.int64).reshape(cfg.height, cfg.width) if segmentation else None
+        return np.ascontiguousarray(rgb), seg_arr
+
+    def bare_sensor_call(self, pose: np.ndarray) -> Callable[[], None]:
+        """A function making only the raw PyBullet calls of one sensor step.
+
+        That is the camera render with the segmentation buffer and the laser's ray batch: the
+        benchmark's reference cost.
+        """
+        cfg, cam = self.laser_config, self.camera_config
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        dirs = self._beam_dirs @ np.array([[c, s], [-s, c]])
+        froms = np.column_stack([pose[:2] + (self.robot_radius + 0.01) * dirs, np.full(len(dirs), cfg.mount_height)])
+        tos = np.column_stack([pose[:2] + cfg.range_max * dirs, np.full(len(dirs), cfg.mount_height)])
+        eye = [pose[0] + 0.1 * c, pose[1] + 0.1 * s, self.camera_height]
+        view = p.computeViewMatrix(eye, [eye[0] + c, eye[1] + s, eye[2] - np.tan(self.camera_pitch)], [0, 0, 1],
+                                   physicsClientId=self.client)
+        light = self.lighting
+
+        def call() -> None:
+            p.getCameraImage(cam.width, cam.height, view, self._projection, lightDirection=list(light.direction),
+                             lightColor=list(light.color), lightAmbientCoeff=light.ambient,
+                             lightDiffuseCoeff=light.diffuse, lightSpecularCoeff=0.05, shadow=0,
+                             renderer=p.ER_TINY_RENDERER, physicsClientId=self.client)
+            p.rayTestBatch(froms, tos, physicsClientId=self.client)
+
+        return call
+
+    # ------------------------------------------------------------------ closing
+    def close(self) -> None:
+        """Disconnect the client and delete the texture files; safe to call twice."""
+        if self.client >= 0:
+            try:
+                p.disconnect(physicsClientId=self.client)
+            except p.error:
+                pass
+            self.client = -1
+        shutil.rmtree(self._texture_dir, ignore_errors=True)
+
