@@ -192,6 +192,8 @@ class Layout:
     activity_zones: list[ActivityZone] = field(default_factory=list)
     corridors: list[Corridor] = field(default_factory=list)
     default_context: Context = Context.OTHER
+    _region_edges: tuple[np.ndarray, np.ndarray] | None = field(default=None, init=False, repr=False, compare=False)
+    _wall_segments: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
 
     def obstacle_segments(self) -> np.ndarray:
         """Edges (S, 2, 2) of every colliding box's footprint [m]."""
@@ -199,22 +201,36 @@ class Layout:
         return np.concatenate(edges, axis=0) if edges else np.zeros((0, 2, 2))
 
     def wall_segments(self) -> np.ndarray:
-        """Edges (S, 2, 2) of the walls' footprints only (for occlusion) [m]."""
-        edges = [polygon_edges(b.footprint()) for b in self.boxes if b.kind == "wall"]
-        return np.concatenate(edges, axis=0) if edges else np.zeros((0, 2, 2))
+        """Edges (S, 2, 2) of the walls' footprints only (for occlusion) [m]; computed once."""
+        if self._wall_segments is None:
+            edges = [polygon_edges(b.footprint()) for b in self.boxes if b.kind == "wall"]
+            self._wall_segments = np.concatenate(edges, axis=0) if edges else np.zeros((0, 2, 2))
+        return self._wall_segments
+
+    def regions_containing(self, point: np.ndarray) -> np.ndarray:
+        """Bool (R,): which regions contain ``point``; one even-odd test over every region's edges."""
+        if self._region_edges is None:
+            edges = [polygon_edges(r.polygon) for r in self.regions]
+            owner = [np.full(len(e), i) for i, e in enumerate(edges)]
+            self._region_edges = (np.concatenate(edges) if edges else np.zeros((0, 2, 2)),
+                                  np.concatenate(owner) if owner else np.zeros(0, dtype=int))
+        edges, owner = self._region_edges
+        x, y = float(point[0]), float(point[1])
+        (x0, y0), (x1, y1) = edges[:, 0].T, edges[:, 1].T
+        crosses = (y0 > y) != (y1 > y)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            hit = crosses & (x < x0 + (y - y0) * (x1 - x0) / (y1 - y0))
+        return np.bincount(owner[hit], minlength=len(self.regions)) % 2 == 1
 
     def context_at(self, point: np.ndarray) -> Context:
         """Ground-truth context at a point: the last region containing it, else the default."""
-        for region in reversed(self.regions):
-            if bool(region.contains(np.asarray(point, dtype=np.float64))):
-                return region.context
-        return self.default_context
+        inside = np.flatnonzero(self.regions_containing(point))
+        return self.regions[inside[-1]].context if len(inside) else self.default_context
 
     def visual_context_at(self, point: np.ndarray) -> Context:
         """Like :meth:`context_at` but ignoring group/queue regions (what a camera can tell)."""
-        for region in reversed(self.regions):
-            if region.context in (Context.O_FORMATION, Context.QUEUE):
-                continue
-            if bool(region.contains(np.asarray(point, dtype=np.float64))):
-                return region.context
+        inside = self.regions_containing(point)
+        for i in np.flatnonzero(inside)[::-1]:
+            if self.regions[i].context not in (Context.O_FORMATION, Context.QUEUE):
+                return self.regions[i].context
         return self.default_context

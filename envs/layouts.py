@@ -381,7 +381,6 @@ def _group(scenario: Scenario, rng: np.random.Generator) -> Layout:
     length, width = p.length.sample(rng), p.width.sample(rng)
     room_context = Context(p.room_context)
     b.room(0, -width / 2, length, width / 2, room_context, "lobby")
-    _furnish_walls(b, 2, length, width)
     center = np.array([length * 0.62, rng.uniform(-0.6, 0.6)])
     robot_angle = rng.uniform(-np.pi, np.pi)
     distance = p.robot_distance.sample(rng)
@@ -392,15 +391,18 @@ def _group(scenario: Scenario, rng: np.random.Generator) -> Layout:
     side = 1.0 if rng.random() < 0.5 else -1.0
     opening_direction = to_robot + side * rng.uniform(np.radians(45), np.radians(120))
     o_formation(b, center, p.members.sample(rng), p.radius.sample(rng), p.opening.sample(rng), opening_direction)
+    _furnish_walls(b, 2, length, width, keep_clear=robot_xy)
     yaw = float(np.arctan2(*(center - robot_xy)[::-1]))
     return b.build(np.zeros(4), np.array([robot_xy[0], robot_xy[1], yaw]), center[None], task="join_group",
                    default_context=room_context)
 
 
-def _furnish_walls(b: _Builder, count: int, length: float, width: float) -> None:
-    """Benches and plants along the south wall (kept clear of the middle of the room)."""
+def _furnish_walls(b: _Builder, count: int, length: float, width: float, keep_clear: np.ndarray) -> None:
+    """Benches along the south wall, none within 1.5 m of ``keep_clear`` (the robot's start)."""
     for x in b.rng.uniform(1.0, length - 1.0, count):
-        b.furniture((float(x), -width / 2 + 0.45), (1.2, 0.5, 0.45), 0.0, "bench")
+        center = np.array([x, -width / 2 + 0.33])
+        if np.linalg.norm(center - keep_clear) > 1.5:
+            b.furniture((float(center[0]), float(center[1])), (1.2, 0.5, 0.45), 0.0, "bench")
 
 
 def _queue(scenario: Scenario, rng: np.random.Generator) -> Layout:

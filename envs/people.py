@@ -35,9 +35,11 @@ from usan_gym.scenario import PeopleConfig, SocialForceConfig
 #: The robot's body radius as seen by the walkers [m] (Pioneer 3-DX footprint).
 ROBOT_RADIUS: float = 0.26
 #: Look-ahead of the relative step in the elliptical repulsion (Johansson & Helbing's dt) [s].
-LOOKAHEAD: float = 1.0
-#: Weight of the keep-right bias that breaks head-on symmetry (see :func:`pair_repulsion`).
-KEEP_RIGHT: float = 0.5
+LOOKAHEAD: float = 2.0
+#: Weight of the sidestep (tangential) part of the repulsion from bodies ahead (see :func:`pair_repulsion`).
+SIDESTEP: float = 1.0
+#: A walker passes a body ahead on the right unless it is already this far to its left [m].
+KEEP_RIGHT_TIE: float = 0.1
 #: A walker advances to its next waypoint within this distance [m].
 WAYPOINT_RADIUS: float = 0.3
 #: Speed at which queue members walk up to their new slot [m/s].
@@ -190,7 +192,8 @@ def pair_repulsion(
     cos_phi = -(n * e.conj()[:, None]).real
     weight = (0.5 * (1.0 + anisotropy)) + (0.5 * (1.0 - anisotropy)) * cos_phi
     mag = (strength * np.exp((contact - np.minimum(d, b)) / fall_off)) * weight * mask
-    bias = KEEP_RIGHT * (mag * np.maximum(cos_phi, 0.0) ** 2).sum(axis=1)
+    side = np.sign(KEEP_RIGHT_TIE - (r * e.conj()[:, None]).imag)
+    bias = SIDESTEP * (mag * np.maximum(cos_phi, 0.0) ** 2 * side).sum(axis=1)
     return (mag * n).sum(axis=1) - 1j * bias * e
 
 

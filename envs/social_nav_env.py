@@ -23,7 +23,7 @@ from gymnasium import spaces
 
 from usan_gym.geometry import world_to_frame, wrap_angle
 from usan_gym.scenario import Scenario, load_scenario
-from usan_gym.types import OBSERVATION_KEYS
+from usan_gym.types import OBSERVATION_KEYS, Context
 
 from .layout import Layout
 from .layouts import build_layout
@@ -275,14 +275,24 @@ class SocialNavEnv(gym.Env):
         }
 
     def _info(self, rewards: dict[str, float]) -> dict[str, Any]:
-        xy = self._pose[:2]
+        context, visual = self._contexts()
         return {
-            "context": self.layout.context_at(xy).value,
-            "visual_context": self.layout.visual_context_at(xy).value,
+            "context": context,
+            "visual_context": visual,
             "rewards": rewards,
             "metrics": self.metrics.running(),
             "waypoint_index": self._waypoint,
         }
+
+    def _contexts(self) -> tuple[str, str]:
+        """Ground-truth (context, visual context) at the robot; one region test for both."""
+        inside = np.flatnonzero(self.layout.regions_containing(self._pose[:2]))[::-1]
+        regions = self.layout.regions
+        default = self.layout.default_context.value
+        context = regions[inside[0]].context.value if len(inside) else default
+        visual = next((regions[i].context.value for i in inside
+                       if regions[i].context not in (Context.O_FORMATION, Context.QUEUE)), default)
+        return context, visual
 
     def _observation(self) -> dict[str, np.ndarray]:
         keys, obs = self.observe, {}

@@ -28,6 +28,11 @@ PERSON_HEIGHT = 1.75
 LEG_RADIUS = 0.07
 LEG_OFFSET = 0.11
 TEXTURE_SIZE = 64
+#: Collision groups: the robot's own laser skips the robot's body (and Bullet skips its costly
+#: ray-vs-cylinder test for every beam); contacts between the robot and everything else remain.
+WORLD_GROUP, ROBOT_GROUP = 1, 2
+ROBOT_BODY_HEIGHT = 0.24
+ROBOT_BASE_Z = 0.14
 
 
 @dataclass
@@ -144,19 +149,24 @@ class World:
         """Pioneer 3-DX: a red body on two wheels with a caster; collision = the footprint cylinder."""
         c = self.client
         r = self.robot_radius
-        col = p.createCollisionShape(p.GEOM_CYLINDER, radius=r, height=0.3, physicsClientId=c)
+        # The footprint cylinder spans z in [0.02, 0.26] m: below the laser plane (0.35 m by default), so
+        # that no beam's broadphase test meets the robot's own box (Bullet would then run a costly
+        # ray-vs-cylinder test per beam after every pose reset).
+        col = p.createCollisionShape(p.GEOM_CYLINDER, radius=r, height=ROBOT_BODY_HEIGHT, physicsClientId=c)
         vis = p.createVisualShapeArray(
             shapeTypes=[p.GEOM_BOX, p.GEOM_CYLINDER, p.GEOM_CYLINDER, p.GEOM_BOX, p.GEOM_BOX],
             halfExtents=[[0.2275, 0.1905, 0.09], [0, 0, 0], [0, 0, 0], [0.2, 0.17, 0.01], [0.03, 0.03, 0.4]],
             radii=[0, 0.0975, 0.0975, 0, 0], lengths=[0, 0.05, 0.05, 0, 0],
             rgbaColors=[[0.75, 0.08, 0.08, 1], [0.05, 0.05, 0.05, 1], [0.05, 0.05, 0.05, 1],
                         [0.1, 0.1, 0.1, 1], [0.3, 0.3, 0.3, 1]],
-            visualFramePositions=[[0, 0, 0.0], [0, 0.21, -0.05], [0, -0.21, -0.05], [0, 0, 0.1], [0.1, 0, 0.5]],
+            visualFramePositions=[[0, 0, 0.01], [0, 0.21, -0.04], [0, -0.21, -0.04], [0, 0, 0.11], [0.1, 0, 0.5]],
             visualFrameOrientations=[[0, 0, 0, 1], p.getQuaternionFromEuler([np.pi / 2, 0, 0]),
                                      p.getQuaternionFromEuler([np.pi / 2, 0, 0]), [0, 0, 0, 1], [0, 0, 0, 1]],
             physicsClientId=c,
         )
-        return p.createMultiBody(1.0, col, vis, [0, 0, 0.15], physicsClientId=c)
+        robot = p.createMultiBody(1.0, col, vis, [0, 0, ROBOT_BASE_Z], physicsClientId=c)
+        p.setCollisionFilterGroupMask(robot, -1, ROBOT_GROUP, WORLD_GROUP | ROBOT_GROUP, physicsClientId=c)
+        return robot
 
     def _make_person(self, color_seed: int) -> int:
         """A person: two legs (what the laser sees), torso, head and arms (what the camera sees)."""
@@ -179,7 +189,7 @@ class World:
     def set_robot_pose(self, pose: np.ndarray) -> None:
         """Place the robot at (x, y, yaw)."""
         quat = p.getQuaternionFromEuler([0, 0, float(pose[2])])
-        p.resetBasePositionAndOrientation(self.robot_id, [float(pose[0]), float(pose[1]), 0.15], quat,
+        p.resetBasePositionAndOrientation(self.robot_id, [float(pose[0]), float(pose[1]), ROBOT_BASE_Z], quat,
                                           physicsClientId=self.client)
 
     def set_people(self, positions: np.ndarray, headings: np.ndarray, active: np.ndarray) -> None:
@@ -219,8 +229,9 @@ class World:
         origin = np.array([pose[0], pose[1]])
         froms = np.column_stack([origin + start_r * dirs, np.full(len(dirs), z)])
         tos = np.column_stack([origin + cfg.range_max * dirs, np.full(len(dirs), z)])
-        hits = p.rayTestBatch(froms, tos, physicsClientId=self.client)
-        fraction = np.fromiter((h[2] for h in hits), dtype=np.float64, count=len(hits))
+        hits = p.rayTestBatch(froms.tolist(), tos.tolist(), collisionFilterMask=WORLD_GROUP,
+                              physicsClientId=self.client)
+        fraction = np.array([h[2] for h in hits], dtype=np.float64)
         ranges = start_r + fraction * (cfg.range_max - start_r)
         if cfg.noise_std > 0:
             ranges = ranges + rng.normal(0.0, cfg.noise_std, len(ranges)) * (fraction < 1.0)
@@ -261,13 +272,14 @@ class World:
         view = p.computeViewMatrix(eye, [eye[0] + c, eye[1] + s, eye[2] - np.tan(self.camera_pitch)], [0, 0, 1],
                                    physicsClientId=self.client)
         light = self.lighting
+        froms_list, tos_list = froms.tolist(), tos.tolist()
 
         def call() -> None:
             p.getCameraImage(cam.width, cam.height, view, self._projection, lightDirection=list(light.direction),
                              lightColor=list(light.color), lightAmbientCoeff=light.ambient,
                              lightDiffuseCoeff=light.diffuse, lightSpecularCoeff=0.05, shadow=0,
                              renderer=p.ER_TINY_RENDERER, physicsClientId=self.client)
-            p.rayTestBatch(froms, tos, physicsClientId=self.client)
+            p.rayTestBatch(froms_list, tos_list, collisionFilterMask=WORLD_GROUP, physicsClientId=self.client)
 
         return call
 

@@ -106,14 +106,14 @@ class LaserConfig:
         fov: Field of view [deg].
         range_max: Maximum range [m]; no return reads range_max.
         noise_std: Gaussian range noise [m].
-        mount_height: Scan plane height [m] (at leg height).
+        mount_height: Scan plane height [m] (at leg height, above the robot's body).
     """
 
     beams: int = 271
     fov: float = 270.0
     range_max: float = 10.0
     noise_std: float = 0.01
-    mount_height: float = 0.3
+    mount_height: float = 0.35
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,293 @@
+"""Tests for the kinematic people simulation (envs/people.py)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from usan_gym.envs.layout import Box, Group, Layout, PersonSpec, Queue
+from usan_gym.envs.people import MODE_LEAVE, ROBOT_RADIUS, Crowd
+from usan_gym.scenario import PeopleConfig, Range
+
+DT = 0.1
+FAR_ROBOT = np.array([-100.0, -100.0])
+STILL = np.zeros(2)
+
+
+def corridor_layout(people: list[PersonSpec], width: float = 3.0, length: float = 20.0, **kw) -> Layout:
+    """A corridor along +x between two long wall boxes; inner faces at y = +-width/2."""
+    t = 0.2
+    walls = [
+        Box("wall", (length / 2, -width / 2 - t / 2, 1.0), (length, t, 2.0)),
+        Box("wall", (length / 2, width / 2 + t / 2, 1.0), (length, t, 2.0)),
+    ]
+    return Layout(
+        bounds=(0.0, -width / 2, length, width / 2),
+        boxes=walls + kw.pop("extra_boxes", []),
+        regions=[],
+        people=people,
+        robot_start=np.array([0.0, 0.0, 0.0]),
+        waypoints=np.zeros((1, 2)),
+        **kw,
+    )
+
+
+def walker(start, goal, speed: float = 1.2) -> PersonSpec:
+    start, goal = np.asarray(start, float), np.asarray(goal, float)
+    d = goal - start
+    return PersonSpec("social_force", start, float(np.arctan2(d[1], d[0])), speed=speed, waypoints=goal[None, :])
+
+
+def run(crowd: Crowd, steps: int, robot=FAR_ROBOT, robot_v=STILL, each=None) -> None:
+    for _ in range(steps):
+        crowd.step(robot, robot_v)
+        if each is not None:
+            each(crowd)
+
+
+@pytest.mark.parametrize("offset", [0.0, 0.1])
+def test_head_on_walkers_keep_apart_and_pass(offset):
+    cfg = PeopleConfig()
+    people = [walker([2.0, offset], [18.0, offset]), walker([18.0, -offset], [2.0, -offset])]
+    crowd = Crowd(corridor_layout(people), cfg, np.random.default_rng(0), DT)
+    gaps, wall = [], []
+    run(crowd, 250, each=lambda c: (
+        gaps.append(np.linalg.norm(c.positions[0] - c.positions[1])),
+        wall.append(1.5 - np.abs(c.positions[:, 1]).max()),
+    ))
+    assert min(gaps) >= 2 * cfg.radius
+    assert min(wall) >= cfg.radius - 1e-6
+    # both got past each other and reached their goals (then stand)
+    assert np.linalg.norm(crowd.positions[0] - [18.0, offset]) < 0.35
+    assert np.linalg.norm(crowd.positions[1] - [2.0, -offset]) < 0.35
+    assert np.allclose(crowd.velocities, 0.0)
+
+
+@pytest.mark.parametrize("offset", [0.0, 0.15, -0.3])
+def test_walker_keeps_clearance_from_standing_robot(offset):
+    cfg = PeopleConfig()
+    robot = np.array([10.0, 0.0])
+    crowd = Crowd(corridor_layout([walker([2.0, offset], [18.0, offset])]), cfg, np.random.default_rng(0), DT)
+    clearance = []
+    run(crowd, 250, robot=robot,
+        each=lambda c: clearance.append(np.linalg.norm(c.positions[0] - robot) - cfg.radius - ROBOT_RADIUS))
+    assert min(clearance) >= 0.3
+    assert crowd.positions[0, 0] > 17.5  # it went around, not stuck behind the robot
+
+
+def test_oncoming_robot_pushes_walker_aside():
+    """A robot driving at the walker (velocity given) makes it deviate earlier than a standing one."""
+    cfg = PeopleConfig()
+    lateral = {}
+    for name, v in (("standing", STILL), ("moving", np.array([-0.6, 0.0]))):
+        crowd = Crowd(corridor_layout([walker([2.0, 0.1], [18.0, 0.1])]), cfg, np.random.default_rng(0), DT)
+        run(crowd, 30, robot=np.array([7.0, 0.0]), robot_v=v)
+        lateral[name] = abs(crowd.positions[0, 1] - 0.1)
+    assert lateral["moving"] > lateral["standing"] + 0.05
+
+
+@pytest.mark.parametrize("wall_strength", [10.0, 0.2])
+def test_walkers_do_not_penetrate_walls(wall_strength):
+    """Default walls repel; weak walls let walkers press on them, and the contact step must hold them."""
+    cfg = PeopleConfig()
+    cfg = replace(cfg, social_force=replace(cfg.social_force, wall_strength=wall_strength))
+    people = [walker([3.0, 0.0], [6.0, 8.0]), walker([10.0, 1.0], [14.0, -9.0], speed=1.6)]
+    furniture = [Box("furniture", (8.0, 0.0, 0.4), (0.6, 0.6, 0.8), yaw=0.5)]
+    layout = corridor_layout(people, extra_boxes=furniture)
+    crowd = Crowd(layout, cfg, np.random.default_rng(0), DT)
+    worst = []
+
+    def check(c: Crowd) -> None:
+        worst.append((1.5 - np.abs(c.positions[:, 1])).min())
+        assert np.all(np.abs(c.positions[:, 1]) <= 1.5 - cfg.radius + 1e-6)
+
+    run(crowd, 150, each=check)
+    assert min(worst) < cfg.radius + (0.1 if wall_strength > 1.0 else 1e-3)  # pressed against the walls
+    assert np.all(crowd.active)
+
+
+def test_walker_avoids_rotated_box_and_never_enters_it():
+    cfg = PeopleConfig()
+    box = Box("furniture", (10.0, 0.0, 0.4), (0.8, 0.8, 0.8), yaw=np.pi / 4)
+    crowd = Crowd(corridor_layout([walker([2.0, 0.05], [18.0, 0.05])], width=4.0, extra_boxes=[box]), cfg,
+                  np.random.default_rng(0), DT)
+    centre = np.array([10.0, 0.0])
+    dmin = []
+
+    def check(c: Crowd) -> None:
+        local = (c.positions[0] - centre) @ np.array([[np.cos(np.pi / 4), -np.sin(np.pi / 4)],
+                                                      [np.sin(np.pi / 4), np.cos(np.pi / 4)]])
+        q = np.abs(local) - 0.5
+        dmin.append(np.linalg.norm(np.maximum(q, 0.0)) + min(max(q[0], q[1]), 0.0))
+
+    run(crowd, 250, each=check)
+    assert min(dmin) >= cfg.radius - 1e-6
+    assert crowd.positions[0, 0] > 17.5
+
+
+def test_heading_follows_velocity():
+    crowd = Crowd(corridor_layout([walker([2.0, -1.0], [8.0, 1.0])]), PeopleConfig(), np.random.default_rng(0), DT)
+    run(crowd, 10)
+    v = crowd.velocities[0]
+    assert np.linalg.norm(v) > 0.3
+    assert crowd.headings[0] == pytest.approx(np.arctan2(v[1], v[0]))
+
+
+def queue_layout(n: int = 4, spacing: float = 0.8) -> Layout:
+    point, axis = np.array([1.0, 0.0]), np.array([1.0, 0.0])
+    people = [
+        PersonSpec("queue", point + k * spacing * axis, np.pi, queue=0, queue_index=k, speed=1.0)
+        for k in range(n)
+    ]
+    machine = Box("vending_machine", (0.2, 0.0, 0.9), (0.4, 0.8, 1.8))
+    return Layout(
+        bounds=(-1.0, -4.0, 10.0, 4.0), boxes=[machine], regions=[], people=people,
+        robot_start=np.array([8.0, 3.0, 0.0]), waypoints=np.zeros((1, 2)),
+        queues=[Queue(list(range(n)), point, axis, spacing, machine=0)],
+    )
+
+
+def test_queue_keeps_order_and_advances():
+    cfg = replace(PeopleConfig(), queue_service_time=Range(2.0, 2.0))
+    layout = queue_layout()
+    q = layout.queues[0]
+    crowd = Crowd(layout, cfg, np.random.default_rng(1), DT)
+    assert list(crowd.queue_members(0)) == [0, 1, 2, 3]
+    assert np.allclose(crowd.queue_tail_goal(0), q.service_point + 4 * q.spacing * q.axis, atol=1e-9)
+    # members face the service point (the head faces the machine)
+    assert np.allclose(np.cos(crowd.headings[:4]), -1.0)
+
+    def check_order(c: Crowd) -> None:
+        m = c.queue_members(0)
+        u = (c.positions[m] - q.service_point) @ q.axis
+        assert np.all(np.diff(u) > 0.0)
+
+    run(crowd, 19, each=check_order)  # 1.9 s: still served
+    assert list(crowd.queue_members(0)) == [0, 1, 2, 3]
+    run(crowd, 2, each=check_order)  # past 2 s: the head has left
+    assert list(crowd.queue_members(0)) == [1, 2, 3]
+    assert crowd._mode[0] == MODE_LEAVE
+    # the former second person reaches the service point within a few seconds (0.8 m at 0.6 m/s)
+    for _ in range(30):
+        crowd.step(FAR_ROBOT, STILL)
+        check_order(crowd)
+        if np.linalg.norm(crowd.positions[1] - q.service_point) < 0.02:
+            break
+    assert np.linalg.norm(crowd.positions[1] - q.service_point) < 0.02
+    assert np.allclose(crowd.queue_tail_goal(0), q.service_point + 3 * q.spacing * q.axis, atol=0.02)
+    # the leaver walked sideways away from the line
+    assert abs(crowd.positions[0, 1]) > 1.0
+    # ... and is gone (inactive, still) within 20 s
+    gone_at = None
+    for k in range(200):
+        crowd.step(FAR_ROBOT, STILL)
+        check_order(crowd)
+        if gone_at is None and not crowd.active[0]:
+            gone_at = k
+    assert gone_at is not None
+    assert np.allclose(crowd.velocities[0], 0.0)
+    frozen = crowd.positions[0].copy()
+    run(crowd, 5)
+    assert np.array_equal(crowd.positions[0], frozen)
+    # the queue kept advancing: after 20+ s with 2 s service times, everyone has been served
+    assert len(crowd.queue_members(0)) == 0
+    assert np.allclose(crowd.queue_tail_goal(0), q.service_point)
+
+
+def standing_layout() -> Layout:
+    art = Box("artwork", (5.0, 4.0, 1.5), (1.0, 0.05, 0.8))
+    group = Group(np.array([2.0, -2.0]), 1.0, [1, 2], 0.6, np.array([3.0, -2.0, np.pi]))
+    people = [
+        PersonSpec("spectator", np.array([4.0, 2.0]), 0.0, attends=0),
+        PersonSpec("o_formation", np.array([2.0, -1.0]), 0.0, group=0),
+        PersonSpec("o_formation", np.array([1.0, -2.0]), 0.0, group=0),
+        PersonSpec("static", np.array([7.0, 0.0]), 1.0),
+        PersonSpec("machine_user", np.array([6.0, 2.5]), 0.0, attends=0),
+    ]
+    return Layout(bounds=(0.0, -5.0, 10.0, 5.0), boxes=[art], regions=[], people=people,
+                  robot_start=np.array([0.0, 0.0, 0.0]), waypoints=np.zeros((1, 2)), groups=[group])
+
+
+def test_standing_people_sway_around_anchor_and_face_targets():
+    cfg = replace(PeopleConfig(), sway_std=0.01)
+    layout = standing_layout()
+    anchors = np.array([p.position for p in layout.people])
+    crowd = Crowd(layout, cfg, np.random.default_rng(3), DT)
+    expected = np.array([
+        np.arctan2(4.0 - 2.0, 5.0 - 4.0), -np.pi / 2, 0.0, 1.0, np.arctan2(4.0 - 2.5, 5.0 - 6.0),
+    ])
+    offsets = []
+    # a walker passing close by does not push standing people
+    run(crowd, 200, robot=np.array([5.0, 0.0]), each=lambda c: offsets.append(c.positions - anchors))
+    offsets = np.array(offsets)
+    dist = np.linalg.norm(offsets, axis=-1)
+    assert dist.max() <= 5 * cfg.sway_std
+    assert dist.max() > 0.5 * cfg.sway_std  # they do sway
+    assert np.abs(offsets.mean(axis=0)).max() < 0.3 * cfg.sway_std  # not accumulating
+    assert np.allclose(crowd.velocities, 0.0)
+    assert np.allclose(np.angle(np.exp(1j * (crowd.headings - expected))), 0.0, atol=1e-12)
+
+
+def mixed_layout() -> Layout:
+    layout = queue_layout(3)
+    layout.people += [walker([3.0, -3.0], [8.0, 3.0]), PersonSpec("static", np.array([5.0, -1.0]), 0.0)]
+    return layout
+
+
+def trajectory(seed: int) -> np.ndarray:
+    crowd = Crowd(mixed_layout(), PeopleConfig(), np.random.default_rng(seed), DT)
+    out = []
+    for k in range(120):
+        crowd.step(np.array([6.0, 2.0 - 0.02 * k]), np.array([0.0, -0.2]))
+        out.append(np.concatenate([crowd.positions.ravel(), crowd.velocities.ravel(), crowd.headings]))
+    return np.array(out)
+
+
+def test_deterministic_given_seed():
+    a, b, c = trajectory(7), trajectory(7), trajectory(8)
+    assert np.array_equal(a, b)
+    assert not np.allclose(a, c)
+
+
+def test_inactive_people_exert_no_force_and_do_not_move():
+    people = [walker([2.0, 0.0], [18.0, 0.0]), PersonSpec("static", np.array([6.0, 0.0]), 0.0)]
+    blocked = Crowd(corridor_layout(people), PeopleConfig(), np.random.default_rng(0), DT)
+    free = Crowd(corridor_layout(people), PeopleConfig(), np.random.default_rng(0), DT)
+    free.active[1] = False
+    ys_blocked, ys_free = [], []
+    for _ in range(80):
+        blocked.step(FAR_ROBOT, STILL)
+        free.step(FAR_ROBOT, STILL)
+        ys_blocked.append(abs(blocked.positions[0, 1]))
+        ys_free.append(abs(free.positions[0, 1]))
+    assert max(ys_free) < 1e-9  # walked straight through where the inactive person stands
+    assert max(ys_blocked) > 0.3
+    assert np.array_equal(free.positions[1], [6.0, 0.0])
+
+
+def test_empty_crowd():
+    crowd = Crowd(corridor_layout([]), PeopleConfig(), np.random.default_rng(0), DT)
+    run(crowd, 3, robot=np.array([1.0, 0.0]))
+    assert crowd.positions.shape == (0, 2)
+    assert crowd.velocities.shape == (0, 2)
+    assert crowd.headings.shape == (0,)
+    assert crowd.active.shape == (0,)
+    empty = Layout(bounds=(0, 0, 1, 1), boxes=[], regions=[], people=[], robot_start=np.zeros(3),
+                   waypoints=np.zeros((1, 2)))
+    Crowd(empty, PeopleConfig(), np.random.default_rng(0), DT).step(np.zeros(2), np.zeros(2))
+
+
+def test_step_is_fast():
+    people = [walker([2.0 + k, 0.1 * k - 0.5], [300.0, 0.0], speed=1.0) for k in range(10)]
+    boxes = [Box("furniture", (1 + k * 1.3, 0.0 if k % 2 else 1.0, 0.5), (0.4, 0.3, 1.0)) for k in range(13)]
+    layout = corridor_layout(people, length=300.0, extra_boxes=boxes)
+    assert len(layout.obstacle_segments()) == 60
+    crowd = Crowd(layout, PeopleConfig(), np.random.default_rng(0), DT)
+    run(crowd, 10)
+    t0 = time.perf_counter()
+    run(crowd, 200, robot=np.array([5.0, 0.0]), robot_v=np.array([0.3, 0.0]))
+    per_step = (time.perf_counter() - t0) / 200
+    assert per_step < 1e-3  # the target is < 100 us; this only catches gross regressions
