@@ -84,7 +84,7 @@ class ObstacleField:
         """
         boxes = [b for b in layout.boxes if b.collides]
         self.count: int = len(boxes)
-        self.center: np.ndarray = np.array([complex(b.center[0], b.center[1]) for b in boxes], dtype=np.complex128)
+        self.center: np.ndarray = np.array([complex(*b.center[:2]) for b in boxes], dtype=np.complex128)
         self.half_x: np.ndarray = np.array([0.5 * b.size[0] for b in boxes], dtype=np.float64)
         self.half_y: np.ndarray = np.array([0.5 * b.size[1] for b in boxes], dtype=np.float64)
         self.rot: np.ndarray = np.exp(1j * np.array([b.yaw for b in boxes], dtype=np.float64))
@@ -157,11 +157,16 @@ def pair_repulsion(
     distance is ``d_e = min(d, b)`` (never weaker than the circular model) with the normal ``n = r / d``
     if ``d <= b``, else the ellipse normal ``r/d + (r - y)/|r - y|`` normalized. Then
 
-    ``f_ij = A_j exp((c_j - d_e) / B_j) w_ij [n + kappa max(cos phi, 0)^2 t_i]``,
+    ``f_ij = A_j exp((c_j - d_e) / B_j) w_ij [n + kappa max(cos phi, 0)^2 sigma_ij t_i]``,
 
     ``w_ij = lambda + (1 - lambda)(1 + cos phi)/2`` (Helbing's anisotropy), ``cos phi = -n . e_i``, c_j the
     contact distance (sum of radii), ``t_i = (e_y, -e_x)`` the walker's right-hand side and
-    kappa = :data:`KEEP_RIGHT`: a small bias that breaks head-on symmetry (people pass keeping right).
+    kappa = :data:`SIDESTEP`. The sidestep acts only on bodies ahead; its side
+    ``sigma_ij = sign(tie - l_ij)``, with ``l_ij = e_i x r = Im(conj(e_i) r)`` the walker's offset to the
+    left of the source and tie = :data:`KEEP_RIGHT_TIE`, keeps the side the walker is already on and
+    passes nearly head-on bodies on the right. It breaks the symmetry a purely radial force gets stuck
+    in (two people head-on, a robot straight ahead); the elliptical distance makes walkers react to
+    approaching bodies early enough to keep clear of them.
 
     Args:
         z: (W,) complex walker positions [m].
@@ -189,15 +194,18 @@ def pair_repulsion(
     bisector = radial + ahead / d_ahead
     b_len = np.abs(bisector)
     n = np.where((b < d) & (b_len > 1e-6), bisector / np.maximum(b_len, 1e-9), radial)
-    cos_phi = -(n * e.conj()[:, None]).real
+    e_conj = e.conj()[:, None]
+    cos_phi = -(n * e_conj).real
     weight = (0.5 * (1.0 + anisotropy)) + (0.5 * (1.0 - anisotropy)) * cos_phi
     mag = (strength * np.exp((contact - np.minimum(d, b)) / fall_off)) * weight * mask
-    side = np.sign(KEEP_RIGHT_TIE - (r * e.conj()[:, None]).imag)
+    side = np.sign(KEEP_RIGHT_TIE - (r * e_conj).imag)
     bias = SIDESTEP * (mag * np.maximum(cos_phi, 0.0) ** 2 * side).sum(axis=1)
     return (mag * n).sum(axis=1) - 1j * bias * e
 
 
-def obstacle_repulsion(normals: np.ndarray, distances: np.ndarray, radius: float, cfg: SocialForceConfig) -> np.ndarray:
+def obstacle_repulsion(
+    normals: np.ndarray, distances: np.ndarray, radius: float, cfg: SocialForceConfig
+) -> np.ndarray:
     """Exponential repulsion from the closest point of every obstacle box.
 
     ``f_ib = A_w exp((r - d_ib) / B_w) n_ib`` summed over boxes b (d_ib signed, negative inside).
@@ -241,7 +249,10 @@ class QueueState:
         return self.service_point[None, :] + (k * self.spacing)[:, None] * self.axis[None, :]
 
 
-def ray_exit_distance(point: np.ndarray, direction: np.ndarray, bounds: tuple[float, float, float, float]) -> float:
+Bounds = tuple[float, float, float, float]
+
+
+def ray_exit_distance(point: np.ndarray, direction: np.ndarray, bounds: Bounds) -> float:
     """Distance t >= 0 along ``point + t direction`` to the edge of the rectangle ``bounds``.
 
     ``t = min over axes of (edge - p) / d`` with the edge on the side the direction points to
@@ -259,7 +270,7 @@ def ray_exit_distance(point: np.ndarray, direction: np.ndarray, bounds: tuple[fl
     return float(max(np.min(t), 0.0))
 
 
-def leave_waypoints(head: np.ndarray, axis: np.ndarray, bounds: tuple[float, float, float, float]) -> np.ndarray:
+def leave_waypoints(head: np.ndarray, axis: np.ndarray, bounds: Bounds) -> np.ndarray:
     """Waypoints (2, 2) of a leaving queue head: a side step, then a point by the nearest bounds edge.
 
     Of the two perpendiculars ``+-(-a_y, a_x)`` to the axis a, the one whose ray leaves the bounds first
@@ -302,6 +313,10 @@ def facing(spec: PersonSpec, layout: Layout) -> float:
 class Crowd:
     """All people of one episode, advanced by :meth:`step` every control period ``dt``.
 
+    A ``social_force`` person without waypoints, or a ``queue`` person not listed in a layout queue,
+    stands like a ``static`` one. :attr:`positions` is a new array after every step; the other arrays
+    are updated in place.
+
     Attributes:
         positions: (P, 2) reported positions [m] (standing people include their sway).
         velocities: (P, 2) [m/s] (zero for standing and inactive people).
@@ -330,7 +345,8 @@ class Crowd:
         self.headings = np.array([facing(p, layout) for p in people], dtype=np.float64)
         self.active = np.ones(n, dtype=bool)
         self._mode = np.full(n, MODE_STAND, dtype=np.int64)
-        self._speed = np.array([p.speed if p.speed > 0 else config.walker_speed.mid for p in people]).reshape(n)
+        speeds = [p.speed if p.speed > 0 else config.walker_speed.mid for p in people]
+        self._speed = np.array(speeds, dtype=np.float64).reshape(n)
         self._leave_clock = np.zeros(n)
         self._obstacles = ObstacleField(layout)
         self._init_sources()
@@ -363,12 +379,16 @@ class Crowd:
         self._wp_index = np.zeros(self._n, dtype=np.int64)
         for i, (p, c) in enumerate(zip(people, counts, strict=True)):
             if p.behaviour == "social_force" and c > 0:
-                self._waypoints[i, :c] = as_complex(np.ascontiguousarray(p.waypoints, dtype=np.float64).reshape(-1, 2))
+                points = np.ascontiguousarray(p.waypoints, dtype=np.float64).reshape(-1, 2)
+                self._waypoints[i, :c] = as_complex(points)
                 self._wp_count[i] = c
                 self._mode[i] = MODE_WALK
 
     def _init_queues(self, layout: Layout) -> list[QueueState]:
-        """One :class:`QueueState` per layout queue (its ``queue`` members, head first); heads get a service time."""
+        """One :class:`QueueState` per layout queue (its ``queue`` members, head first).
+
+        Each non-empty queue samples its head's first service time, queue by queue in layout order.
+        """
         states = []
         for queue in layout.queues:
             members = [i for i in queue.members if layout.people[i].behaviour == "queue"]
@@ -419,7 +439,7 @@ class Crowd:
         self.time += self.dt
         for q in self._queues:
             self._serve(q)
-        self._step_walkers(complex(robot_xy[0], robot_xy[1]), complex(robot_velocity_xy[0], robot_velocity_xy[1]))
+        self._step_walkers(complex(*np.asarray(robot_xy)[:2]), complex(*np.asarray(robot_velocity_xy)[:2]))
         resting = self._step_queue_members()
         standing = ((self._mode == MODE_STAND) | resting) & self.active
         if self.config.sway_std > 0.0:
@@ -446,7 +466,8 @@ class Crowd:
             return
         q.members.pop(0)
         self._mode[head] = MODE_LEAVE
-        self._waypoints[head, :2] = as_complex(leave_waypoints(self._anchor[head], q.axis, self.layout.bounds))
+        exit_path = leave_waypoints(self._anchor[head], q.axis, self.layout.bounds)
+        self._waypoints[head, :2] = as_complex(exit_path)
         self._wp_count[head], self._wp_index[head] = 2, 0
         self._leave_clock[head] = 0.0
         self._zv[head] = 0.0
@@ -470,7 +491,8 @@ class Crowd:
         before = self._za[idx]
         delta = self._slot[idx] - before
         dist = np.abs(delta)
-        self._za[idx] = before + delta * (np.minimum(dist, QUEUE_WALK_SPEED * self.dt) / np.maximum(dist, 1e-12))
+        step = np.minimum(dist, QUEUE_WALK_SPEED * self.dt)
+        self._za[idx] = before + delta * (step / np.maximum(dist, 1e-12))
         for q in self._queues:
             self._keep_order(q)
         self._zv[idx] = (self._za[idx] - before) / self.dt
@@ -532,9 +554,10 @@ class Crowd:
         self._advance_waypoints(idx, np.abs(z - goals) <= WAYPOINT_RADIUS)
 
     def _advance_waypoints(self, idx: np.ndarray, reached: np.ndarray) -> None:
-        """Next waypoint for walkers within :data:`WAYPOINT_RADIUS`; past the last, walkers stand and leavers vanish.
+        """Switch walkers within :data:`WAYPOINT_RADIUS` of their waypoint to the next one.
 
-        A leaver is also deactivated :data:`LEAVE_TIMEOUT` after it started leaving.
+        Past the last waypoint walkers stand (velocity 0) and leavers are deactivated; a leaver is also
+        deactivated :data:`LEAVE_TIMEOUT` after it started leaving.
         """
         leaving = self._mode[idx] == MODE_LEAVE
         gone = np.zeros(len(idx), dtype=bool)

@@ -28,9 +28,6 @@ PERSON_HEIGHT = 1.75
 LEG_RADIUS = 0.07
 LEG_OFFSET = 0.11
 TEXTURE_SIZE = 64
-#: Collision groups: the robot's own laser skips the robot's body (and Bullet skips its costly
-#: ray-vs-cylinder test for every beam); contacts between the robot and everything else remain.
-WORLD_GROUP, ROBOT_GROUP = 1, 2
 ROBOT_BODY_HEIGHT = 0.24
 ROBOT_BASE_Z = 0.14
 
@@ -59,6 +56,38 @@ def sample_lighting(appearance: AppearanceConfig, rng: np.random.Generator) -> L
     )
 
 
+#: Triangles of a unit box's 6 faces over its 8 corners (bottom 0-3, top 4-7, counter-clockwise).
+_BOX_FACES = np.array([
+    (0, 2, 1), (0, 3, 2), (4, 5, 6), (4, 6, 7),
+    (0, 1, 5), (0, 5, 4), (1, 2, 6), (1, 6, 5), (2, 3, 7), (2, 7, 6), (3, 0, 4), (3, 4, 7),
+], dtype=np.int64)
+
+
+def box_mesh(centers: np.ndarray, sizes: np.ndarray, yaws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Triangle mesh of many yawed boxes.
+
+    Args:
+        centers: (B, 3) box centres [m].
+        sizes: (B, 3) full extents [m].
+        yaws: (B,) orientations about z [rad].
+
+    Returns:
+        vertices (8B, 3) [m] and triangle indices (12B * 3,).
+    """
+    sign = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=np.float64)
+    local = 0.5 * sign[None] * sizes[:, None, :2]  # (B, 4, 2)
+    c, s = np.cos(yaws)[:, None], np.sin(yaws)[:, None]
+    xy = np.stack([c * local[..., 0] - s * local[..., 1], s * local[..., 0] + c * local[..., 1]], axis=-1)
+    xy = xy + centers[:, None, :2]
+    z0 = (centers[:, 2] - sizes[:, 2] / 2)[:, None].repeat(4, axis=1)
+    z1 = (centers[:, 2] + sizes[:, 2] / 2)[:, None].repeat(4, axis=1)
+    bottom = np.concatenate([xy, z0[..., None]], axis=-1)
+    top = np.concatenate([xy, z1[..., None]], axis=-1)
+    vertices = np.concatenate([bottom, top], axis=1).reshape(-1, 3)
+    indices = (_BOX_FACES[None] + 8 * np.arange(len(centers))[:, None, None]).reshape(-1)
+    return vertices, indices
+
+
 def _person_colors(seed: int) -> list[list[float]]:
     """Clothes and skin colours of one person (legs, legs, torso, head, arms)."""
     rng = np.random.default_rng(seed)
@@ -81,6 +110,7 @@ class World:
         self.robot_radius = robot_radius
         self._texture_dir = Path(tempfile.mkdtemp(prefix="usan_gym_textures_"))
         self.robot_id = -1
+        self.static_id = -1
         self.person_ids: list[int] = []
         self.body_class = np.full(1, -1, dtype=np.int64)
         self.person_body_set: set[int] = set()
@@ -89,6 +119,9 @@ class World:
         self.camera_pitch = np.radians(camera.pitch)
         angles = np.radians(np.linspace(-laser.fov / 2, laser.fov / 2, laser.beams))
         self._beam_dirs = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+        self._beam_start = robot_radius + 0.01
+        self._froms = np.full((laser.beams, 3), laser.mount_height)
+        self._tos = np.full((laser.beams, 3), laser.mount_height)
         self._projection = p.computeProjectionMatrixFOV(
             fov=float(np.degrees(2 * np.arctan(np.tan(np.radians(camera.hfov) / 2) * camera.height / camera.width))),
             aspect=camera.width / camera.height, nearVal=camera.near, farVal=camera.far,
@@ -106,12 +139,12 @@ class World:
             f.unlink()
         classes: dict[int, int] = {}
         texture_cache: dict[str, int] = {}
+        self.static_id = self._make_static_mesh(layout)
         for i, box in enumerate(layout.boxes):
             half = [s / 2 for s in box.size]
             vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=list(box.color), physicsClientId=c)
-            col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=c) if box.collides else -1
             quat = p.getQuaternionFromEuler([0, 0, box.yaw])
-            body = p.createMultiBody(0, col, vis, list(box.center), quat, physicsClientId=c)
+            body = p.createMultiBody(0, -1, vis, list(box.center), quat, physicsClientId=c)
             if box.texture is not None:
                 tex = self._texture(box.texture, rng, f"b{i}", texture_cache)
                 # Textures are tinted by the colour: keep the base colour light so the pattern shows.
@@ -133,6 +166,24 @@ class World:
         cam = self.camera_config
         self.camera_height = cam.mount_height + rng.uniform(-1, 1) * cam.mount_height_jitter
         self.camera_pitch = np.radians(cam.pitch + rng.uniform(-1, 1) * cam.pitch_jitter)
+
+    def _make_static_mesh(self, layout: Layout) -> int:
+        """One static triangle-mesh body holding the collision geometry of every colliding box.
+
+        The boxes' visuals are separate collision-free bodies. One BVH for the whole static scene
+        makes a laser beam one tree query instead of a convex cast per box it passes (measured: the
+        271-beam batch of a hallway costs about half as much), and contacts stay exact.
+        """
+        boxes = [b for b in layout.boxes if b.collides]
+        if not boxes:
+            return -1
+        centers = np.array([b.center for b in boxes], dtype=np.float64)
+        sizes = np.array([b.size for b in boxes], dtype=np.float64)
+        yaws = np.array([b.yaw for b in boxes], dtype=np.float64)
+        vertices, indices = box_mesh(centers, sizes, yaws)
+        col = p.createCollisionShape(p.GEOM_MESH, vertices=vertices.tolist(), indices=indices.tolist(),
+                                     flags=p.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=self.client)
+        return p.createMultiBody(0, col, -1, physicsClientId=self.client)
 
     def _texture(self, style: str, rng: np.random.Generator, name: str, cache: dict[str, int]) -> int:
         """Load a freshly generated texture; wall/floor styles are shared per episode, objects are unique."""
@@ -164,9 +215,7 @@ class World:
                                      p.getQuaternionFromEuler([np.pi / 2, 0, 0]), [0, 0, 0, 1], [0, 0, 0, 1]],
             physicsClientId=c,
         )
-        robot = p.createMultiBody(1.0, col, vis, [0, 0, ROBOT_BASE_Z], physicsClientId=c)
-        p.setCollisionFilterGroupMask(robot, -1, ROBOT_GROUP, WORLD_GROUP | ROBOT_GROUP, physicsClientId=c)
-        return robot
+        return p.createMultiBody(1.0, col, vis, [0, 0, ROBOT_BASE_Z], physicsClientId=c)
 
     def _make_person(self, color_seed: int) -> int:
         """A person: two legs (what the laser sees), torso, head and arms (what the camera sees)."""
@@ -222,20 +271,22 @@ class World:
     def scan(self, pose: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Laser ranges (N,) [m] from the robot centre, one ``rayTestBatch``; no return reads range_max."""
         cfg = self.laser_config
-        c, s = np.cos(pose[2]), np.sin(pose[2])
-        dirs = self._beam_dirs @ np.array([[c, s], [-s, c]])
-        start_r = self.robot_radius + 0.01  # start outside the robot's own body
-        z = cfg.mount_height
-        origin = np.array([pose[0], pose[1]])
-        froms = np.column_stack([origin + start_r * dirs, np.full(len(dirs), z)])
-        tos = np.column_stack([origin + cfg.range_max * dirs, np.full(len(dirs), z)])
-        hits = p.rayTestBatch(froms.tolist(), tos.tolist(), collisionFilterMask=WORLD_GROUP,
-                              physicsClientId=self.client)
+        froms, tos = self._beam_segments(pose)
+        hits = p.rayTestBatch(froms.tolist(), tos.tolist(), physicsClientId=self.client)
         fraction = np.array([h[2] for h in hits], dtype=np.float64)
+        start_r = self._beam_start
         ranges = start_r + fraction * (cfg.range_max - start_r)
         if cfg.noise_std > 0:
             ranges = ranges + rng.normal(0.0, cfg.noise_std, len(ranges)) * (fraction < 1.0)
         return np.clip(ranges, 0.0, cfg.range_max).astype(np.float32)
+
+    def _beam_segments(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Start and end points (N, 3) of every beam from ``pose``; beams start just outside the body."""
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        dirs = self._beam_dirs @ np.array([[c, s], [-s, c]])
+        self._froms[:, :2] = pose[:2] + self._beam_start * dirs
+        self._tos[:, :2] = pose[:2] + self.laser_config.range_max * dirs
+        return self._froms, self._tos
 
     def camera_image(self, pose: np.ndarray, segmentation: bool) -> tuple[np.ndarray, np.ndarray | None]:
         """Render the robot camera: RGB (H, W, 3) uint8 and, when asked, the body-id buffer (H, W)."""
@@ -263,11 +314,9 @@ class World:
         That is the camera render with the segmentation buffer and the laser's ray batch: the
         benchmark's reference cost.
         """
-        cfg, cam = self.laser_config, self.camera_config
+        cam = self.camera_config
         c, s = np.cos(pose[2]), np.sin(pose[2])
-        dirs = self._beam_dirs @ np.array([[c, s], [-s, c]])
-        froms = np.column_stack([pose[:2] + (self.robot_radius + 0.01) * dirs, np.full(len(dirs), cfg.mount_height)])
-        tos = np.column_stack([pose[:2] + cfg.range_max * dirs, np.full(len(dirs), cfg.mount_height)])
+        froms, tos = self._beam_segments(pose)
         eye = [pose[0] + 0.1 * c, pose[1] + 0.1 * s, self.camera_height]
         view = p.computeViewMatrix(eye, [eye[0] + c, eye[1] + s, eye[2] - np.tan(self.camera_pitch)], [0, 0, 1],
                                    physicsClientId=self.client)
@@ -279,7 +328,7 @@ class World:
                              lightColor=list(light.color), lightAmbientCoeff=light.ambient,
                              lightDiffuseCoeff=light.diffuse, lightSpecularCoeff=0.05, shadow=0,
                              renderer=p.ER_TINY_RENDERER, physicsClientId=self.client)
-            p.rayTestBatch(froms_list, tos_list, collisionFilterMask=WORLD_GROUP, physicsClientId=self.client)
+            p.rayTestBatch(froms_list, tos_list, physicsClientId=self.client)
 
         return call
 

@@ -7,9 +7,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
 from usan_gym.envs.layout import Box, Group, Layout, PersonSpec, Queue
 from usan_gym.envs.people import MODE_LEAVE, ROBOT_RADIUS, Crowd
+
 from usan_gym.scenario import PeopleConfig, Range
 
 DT = 0.1
@@ -38,7 +38,8 @@ def corridor_layout(people: list[PersonSpec], width: float = 3.0, length: float 
 def walker(start, goal, speed: float = 1.2) -> PersonSpec:
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     d = goal - start
-    return PersonSpec("social_force", start, float(np.arctan2(d[1], d[0])), speed=speed, waypoints=goal[None, :])
+    heading = float(np.arctan2(d[1], d[0]))
+    return PersonSpec("social_force", start, heading, speed=speed, waypoints=goal[None, :])
 
 
 def run(crowd: Crowd, steps: int, robot=FAR_ROBOT, robot_v=STILL, each=None) -> None:
@@ -129,7 +130,8 @@ def test_walker_avoids_rotated_box_and_never_enters_it():
 
 
 def test_heading_follows_velocity():
-    crowd = Crowd(corridor_layout([walker([2.0, -1.0], [8.0, 1.0])]), PeopleConfig(), np.random.default_rng(0), DT)
+    layout = corridor_layout([walker([2.0, -1.0], [8.0, 1.0])])
+    crowd = Crowd(layout, PeopleConfig(), np.random.default_rng(0), DT)
     run(crowd, 10)
     v = crowd.velocities[0]
     assert np.linalg.norm(v) > 0.3
