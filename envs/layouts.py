@@ -531,23 +531,24 @@ def _building(scenario: Scenario, rng: np.random.Generator) -> Layout:
             b.artwork(float(xs), -rw / 2, np.pi / 2, rng.uniform(0.6, 1.2), rng.uniform(0.5, 0.9))
     waypoints += [np.array([x + 0.8, 0.0]), np.array([x + gl - 0.8, y_door])]
     x += gl
-    # Lobby with an O-formation whose O-space lies across the straight line between the doors.
+    # Lobby with an O-formation just south of the straight line between the doors, open towards it.
     ll = p.room_length.sample(rng)
-    y_out = rng.uniform(-1.5, -0.5)
+    y_out = rng.uniform(0.3, 1.0)
     b.room(x, -rw / 2, x + ll, rw / 2, Context.OTHER, "lobby", doors={"east": [y_out]}, skip=("west",))
-    center = np.array([x + ll / 2, 0.5 * (y_door + y_out) + rng.uniform(0.9, 1.3)])
+    center = np.array([x + ll / 2, 0.5 * (y_door + y_out) - rng.uniform(0.9, 1.2)])
     o_formation(b, center, p.group_members.sample(rng), rng.uniform(0.9, 1.1), 100.0, np.pi / 2)
     waypoints += [np.array([x + 0.8, y_door]), np.array([x + ll - 0.8, y_out])]
     x += ll
-    # Vending area with a queue running from a machine on the north wall down across the tour line.
+    # Vending area with a queue running from a machine on the north wall down across the tour line,
+    # with room to walk round its tail.
     vl = p.room_length.sample(rng)
-    y_next = rng.uniform(-1.0, 1.0)
+    y_next = rng.uniform(0.3, 1.0)
     b.room(x, -rw / 2, x + vl, rw / 2, Context.VENDING_MACHINE, "vending area", doors={"east": [y_next]},
            skip=("west",))
     machine = b.vending_machine(x + vl * 0.55, rw / 2, -np.pi / 2)
     b.vending_machine(x + vl * 0.55 + 1.1, rw / 2, -np.pi / 2)
     members = p.queue_members.sample(rng)
-    spacing = float(rng.uniform(1.05, 1.25))
+    spacing = float(rng.uniform(1.0, 1.15))
     queue_at_machine(b, machine, members, spacing, float(rng.uniform(-0.15, 0.15)))
     waypoints += [np.array([x + 0.8, y_out]), np.array([x + vl - 0.8, y_next])]
     x += vl

@@ -34,6 +34,8 @@ from .tracking import PeopleTracker, detections_from_segmentation
 from .world import World
 
 DETECTION_COLUMNS = 6
+RENDER_SIZE = 480
+RENDER_MIN_PX_PER_M = 24.0
 PEOPLE_COLUMNS = 5
 
 
@@ -331,7 +333,11 @@ class SocialNavEnv(gym.Env):
         from .render import TopDownRenderer
 
         if self._renderer is None:
-            self._renderer = TopDownRenderer(self.layout, self.limits.radius, self.scenario.people.radius)
+            xmin, ymin, xmax, ymax = self.layout.bounds
+            # 480 px on the longer side, but at least 24 px/m so that a long building stays legible.
+            ppm = max(RENDER_MIN_PX_PER_M, RENDER_SIZE / (max(xmax - xmin, ymax - ymin) + 1.0))
+            self._renderer = TopDownRenderer(self.layout, self.limits.radius, self.scenario.people.radius,
+                                             pixels_per_metre=ppm)
         frame = self._renderer.render(self.state, np.asarray(self._path))
         if self.render_mode == "human":
             self._show(frame)

@@ -107,6 +107,15 @@ def test_gymnasium_and_sb3_env_checkers(env_id):
         env.close()
 
 
+@pytest.mark.filterwarnings("ignore:.*observation space m.* value is .*infinity")
+def test_gymnasium_env_checker_with_render():
+    env = make("usan/Hallway-v0", render_mode="rgb_array")
+    try:
+        gym_check_env(env.unwrapped, skip_render_check=False)
+    finally:
+        env.close()
+
+
 # ------------------------------------------------------------------------------ determinism
 
 
@@ -179,40 +188,46 @@ def test_random_rollout_contract(env_id):
     """Obs in space, valid context, rewards sum, and the end of episode within max_episode_steps."""
     env = make(env_id)
     try:
-        space = env.observation_space
-        obs, info = env.reset(seed=3)
-        assert space.contains(obs), {k: (v.dtype, v.shape) for k, v in obs.items()}
-        assert set(obs) == set(OBSERVATION_KEYS)
-        assert_valid_context(info)
-        assert "episode" not in info and "outcome" not in info
-        actions = random_actions(11, MAX_STEPS + 1)
-        ended_at = None
-        for k, action in enumerate(actions, start=1):
-            obs, reward, terminated, truncated, info = env.step(action)
-            assert space.contains(obs), f"step {k}: observation outside the space"
-            assert_valid_context(info)
-            assert isinstance(reward, float) and math.isfinite(reward)
-            assert math.isclose(sum(info["rewards"].values()), reward, rel_tol=1e-12, abs_tol=1e-12)
-            assert all(math.isfinite(v) for v in info["rewards"].values())
-            assert all(isinstance(v, float) and math.isfinite(v) for v in info["metrics"].values())
-            assert isinstance(terminated, bool) and isinstance(truncated, bool)
-            assert not (terminated and truncated)
-            if terminated or truncated:
-                ended_at = k
-                break
-            assert "episode" not in info and "outcome" not in info
-        assert ended_at is not None and ended_at <= MAX_STEPS
-        if truncated:
-            assert ended_at == MAX_STEPS and info["outcome"] == "timeout"
-        assert info["outcome"] in OUTCOMES
-        episode = info["episode"]
-        assert all(isinstance(v, float) and math.isfinite(v) for v in episode.values()), episode
-        assert episode[info["outcome"]] == 1.0
-        assert sum(episode[o] for o in OUTCOMES) == 1.0
-        for key in ("path_length", "spl", "stalled_time", "mean_abs_acceleration"):
-            assert key in episode
+        for episode in range(2):
+            check_random_episode(env, seed=3 + episode, action_seed=11 + episode)
     finally:
         env.close()
+
+
+def check_random_episode(env: gym.Env, seed: int, action_seed: int) -> None:
+    space = env.observation_space
+    obs, info = env.reset(seed=seed)
+    assert space.contains(obs), {k: (v.dtype, v.shape) for k, v in obs.items()}
+    assert set(obs) == set(OBSERVATION_KEYS)
+    assert_valid_context(info)
+    assert "episode" not in info and "outcome" not in info
+    ended_at, terminated, truncated = None, False, False
+    for k, action in enumerate(random_actions(action_seed, MAX_STEPS + 1), start=1):
+        obs, reward, terminated, truncated, info = env.step(action)
+        assert space.contains(obs), f"step {k}: observation outside the space"
+        assert_valid_context(info)
+        assert isinstance(reward, float) and math.isfinite(reward)
+        assert math.isclose(sum(info["rewards"].values()), reward, rel_tol=1e-12, abs_tol=1e-12)
+        assert all(math.isfinite(v) for v in info["rewards"].values())
+        assert all(isinstance(v, float) and math.isfinite(v) for v in info["metrics"].values())
+        assert isinstance(terminated, bool) and isinstance(truncated, bool)
+        assert not (terminated and truncated)
+        if terminated or truncated:
+            ended_at = k
+            break
+        assert "episode" not in info and "outcome" not in info
+    assert ended_at is not None and ended_at <= MAX_STEPS
+    if truncated:
+        assert ended_at == MAX_STEPS and info["outcome"] == "timeout"
+    else:
+        assert info["outcome"] != "timeout"
+    assert info["outcome"] in OUTCOMES
+    episode = info["episode"]
+    assert all(isinstance(v, float) and math.isfinite(v) for v in episode.values()), episode
+    assert episode[info["outcome"]] == 1.0
+    assert sum(episode[o] for o in OUTCOMES) == 1.0
+    for key in ("path_length", "spl", "stalled_time", "mean_abs_acceleration"):
+        assert key in episode
 
 
 # ------------------------------------------------------------------------------ actions

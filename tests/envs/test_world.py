@@ -244,12 +244,15 @@ def test_robot_contacts():
 
 
 def test_close_twice_disconnects():
-    world = make_world(box_room(), LaserConfig(beams=31))
-    client = world.client
+    art = Box("artwork", (1.0, 0.0, 1.0), (0.5, 0.02, 0.5), texture="painting")
+    world = make_world(box_room(extra=[art]), LaserConfig(beams=31))
+    client, textures = world.client, world._texture_dir
     assert p.getConnectionInfo(client)["isConnected"] == 1
+    assert textures.is_dir()
     world.close()
     world.close()
     assert p.getConnectionInfo(client)["isConnected"] == 0
+    assert not textures.exists()
 
 
 # ------------------------------------------------------------------------------ leaks
@@ -262,9 +265,10 @@ def test_make_close_cycles_leak_no_clients_and_no_memory():
     for cycle in range(1, 101):
         env = gym.make("usan/Hallway-v0", scenario_overrides=SMALL)
         env.reset(seed=cycle)
-        client = env.unwrapped.world.client
+        client, textures = env.unwrapped.world.client, env.unwrapped.world._texture_dir
         clients.append(client)
         env.close()
+        assert not textures.exists()
         assert p.getConnectionInfo(client)["isConnected"] == 0, f"cycle {cycle}: client {client} still open"
         if cycle in (20, 100):
             gc.collect()
