@@ -493,6 +493,8 @@ def test_goal_controller_reaches_the_goal_in_an_empty_hallway():
         assert len(env.unwrapped.layout.people) == 0
         assert info["outcome"] == "success", info
         assert info["episode"]["success"] == 1.0
+        assert all(isinstance(v, float) and math.isfinite(v) for v in info["episode"].values())
+        assert "min_person_distance" not in info["episode"]  # nobody there: absent, not inf
         assert info["episode"]["time_to_goal"] == pytest.approx(steps * 0.1)
         assert 0.0 < info["episode"]["spl"] <= 1.0
         assert info["rewards"]["success"] > 0
