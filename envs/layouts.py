@@ -285,12 +285,13 @@ def build_hallway(p: HallwayLayout, rng: np.random.Generator, appearance: Appear
     o = np.zeros(2) if origin is None else origin
     length, width = p.length.sample(rng), p.width.sample(rng)
     color, texture = b.color(), b.texture() if rng.random() < 0.5 else None
-    b.wall(o + [0, -width / 2], o + [length, -width / 2], color, texture)
-    b.wall(o + [0, width / 2], o + [length, width / 2], color, texture)
+    half = width / 2 + WALL_THICKNESS / 2  # ``width`` is the clear width between the wall faces
+    b.wall(o + [0, -half], o + [length, -half], color, texture)
+    b.wall(o + [0, half], o + [length, half], color, texture)
     for _ in range(p.doors.sample(rng)):  # door panels and notice boards give the corridor its look
         x = rng.uniform(1.0, length - 1.0)
         side = 1.0 if rng.random() < 0.5 else -1.0
-        y = o[1] + side * (width / 2 - WALL_THICKNESS / 2 - 0.015)
+        y = o[1] + side * (width / 2 - 0.015)
         b.add_box("furniture", (o[0] + x, y, 1.05), (0.9, 0.03, 2.1), 0.0, b.color("dark"), None, "door")
     b.add_box("floor", (o[0] + length / 2, o[1], -0.005), (length, width, 0.01), color=b.color("neutral"),
               texture=b.texture() if rng.random() < 0.5 else None, name="corridor floor")
@@ -307,8 +308,9 @@ def _hallway(scenario: Scenario, rng: np.random.Generator) -> Layout:
     p: HallwayLayout = scenario.layout
     b, info = build_hallway(p, rng, scenario.appearance)
     length, width = info["length"], info["width"]
-    b.wall([0, -width / 2], [0, width / 2], b.boxes[0].color, b.boxes[0].texture)
-    b.wall([length, -width / 2], [length, width / 2], b.boxes[0].color, b.boxes[0].texture)
+    half = width / 2 + WALL_THICKNESS
+    b.wall([0, -half], [0, half], b.boxes[0].color, b.boxes[0].texture)
+    b.wall([length, -half], [length, half], b.boxes[0].color, b.boxes[0].texture)
     return b.build(np.array([0, -width, length, width]), np.array([1.0, 0.0, 0.0]),
                    np.array([[length - 1.0, 0.0]]), default_context=Context.HALLWAY)
 
@@ -511,7 +513,7 @@ def _building(scenario: Scenario, rng: np.random.Generator) -> Layout:
     _, info = build_hallway(hall, rng, scenario.appearance, origin=np.zeros(2), builder=b)
     cw, x = info["width"], info["length"]
     corridor_color, corridor_texture = b.boxes[0].color, b.boxes[0].texture
-    b.wall([0, -cw / 2], [0, cw / 2], corridor_color, corridor_texture)
+    b.wall([0, -cw / 2 - WALL_THICKNESS], [0, cw / 2 + WALL_THICKNESS], corridor_color, corridor_texture)
     rw = p.room_width.sample(rng)
     waypoints: list[np.ndarray] = [np.array([x - 1.0, 0.0])]
     # Gallery: doors placed so that the straight line between them crosses the spectator's activity zone.

@@ -308,7 +308,7 @@ class HallwayLayout:
 
     Attributes:
         length: Corridor length [m].
-        width: Wall-to-wall width [m].
+        width: Clear width between the wall faces [m].
         walkers: Number of oncoming walkers.
         walker_start: Distance ahead of the robot at which walkers start [m].
         walker_lateral: Walker's lateral offset from the centre line, as a fraction of half width.

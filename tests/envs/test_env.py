@@ -340,10 +340,10 @@ def test_scenario_override_fixes_corridor_width():
                           and b.size[0] > 5.0]
             assert len(long_walls) == 2
             ys = sorted(b.center[1] for b in long_walls)
-            # Centre lines 2.5 m apart; free space between the faces is 2.5 - wall thickness.
-            assert ys[1] - ys[0] == pytest.approx(2.5, abs=1e-9)
+            # ``width`` is the clear width: the wall faces are 2.5 m apart.
+            assert ys[1] - ys[0] == pytest.approx(2.5 + WALL_THICKNESS, abs=1e-9)
             faces = (ys[1] - long_walls[0].size[1] / 2) - (ys[0] + long_walls[0].size[1] / 2)
-            assert faces == pytest.approx(2.5 - WALL_THICKNESS, abs=1e-9)
+            assert faces == pytest.approx(2.5, abs=1e-9)
     finally:
         env.close()
 
@@ -437,7 +437,7 @@ def test_drive_straight_into_a_wall_is_an_obstacle_collision():
         assert info["rewards"]["collision"] < 0
         # The robot stopped touching the wall: centre within a radius (+ one step) of the wall face.
         layout = env.unwrapped.layout
-        y_face = layout.corridors[0].width / 2 - WALL_THICKNESS / 2
+        y_face = layout.corridors[0].width / 2
         assert y_face - env.unwrapped._pose[1] <= limits.radius + limits.v_max * limits.dt
     finally:
         env.close()
