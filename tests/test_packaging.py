@@ -41,13 +41,20 @@ def test_every_package_folder_is_listed() -> None:
     assert not stale, f"listed packages without a folder: {sorted(stale)}"
 
 
+def _folder_of(package: str) -> Path:
+    """The source folder of an import name, through the longest mapped prefix."""
+    parts = package.split(".")
+    for n in range(len(parts), 0, -1):
+        prefix = ".".join(parts[:n])
+        if prefix in MAPPED.values():
+            folder = next(k for k, v in MAPPED.items() if v == prefix)
+            return ROOT / folder / Path(*parts[n:])
+    raise AssertionError(f"{package} is under no mapped folder")
+
+
 def test_every_python_package_has_an_init() -> None:
     for name in _pyproject()["tool"]["setuptools"]["packages"]:
-        top, *rest = name.split(".")
-        folder = ROOT / {"usan_gym": "usan_gym"}.get(top, top)
-        if rest:
-            folder = ROOT / {v: k for k, v in MAPPED.items()}[".".join([top, rest[0]])] / Path(*rest[1:])
-        assert (folder / "__init__.py").is_file(), f"{name} has no __init__.py"
+        assert (_folder_of(name) / "__init__.py").is_file(), f"{name} has no __init__.py"
 
 
 def test_no_top_level_imports_of_mapped_folders() -> None:

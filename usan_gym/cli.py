@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 from collections.abc import Sequence
@@ -68,10 +69,16 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Modules adding further subcommands (see ``usan_gym.commands``).
+COMMAND_MODULES: tuple[str, ...] = ()
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="usan-gym", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).register(sub)
 
     run = sub.add_parser("run", help="run episodes of an agent, write metrics.json and an animation")
     run.add_argument("--env", default="usan/MultiContext-v0", help="env id(s), comma separated, or 'all'")
