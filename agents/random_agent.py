@@ -17,10 +17,9 @@ class RandomAgent:
     def __init__(self, seed: int | None = None) -> None:
         self.rng = np.random.default_rng(seed)
 
-    def reset(self, seed: int | None = None) -> None:
-        """Reseed the generator (a new episode)."""
-        if seed is not None:
-            self.rng = np.random.default_rng(seed)
+    def seed(self, seed: int) -> None:
+        """Reseed the generator (the evaluation reseeds per episode for reproducible rows)."""
+        self.rng = np.random.default_rng(seed)
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = False) -> tuple[np.ndarray, Any]:

@@ -51,6 +51,27 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    """Agents x envs x seeded episodes: tables, episodes.csv, summary.json, plots."""
+    from usan_gym.evaluate import evaluate, format_table
+    from usan_gym.runner import AGENT_FACTORIES, DEFAULT_AGENTS
+
+    agents = [a.strip() for a in (args.agents or ",".join(DEFAULT_AGENTS)).split(",") if a.strip()]
+    unknown = [a for a in agents if a not in AGENT_FACTORIES]
+    if unknown:
+        raise SystemExit(f"usan-gym: unknown agent(s) {unknown}; available: {sorted(AGENT_FACTORIES)}")
+    out = Path(args.out) if args.out else None
+    result = evaluate(_env_ids(args.envs), agents, args.episodes, args.seed, out, workers=args.workers,
+                      backend=args.backend, show_progress=not args.json)
+    if args.json:
+        print(json.dumps(result.summary, indent=2))
+        return 0
+    print(format_table(result.summary))
+    for path in result.files:
+        print(f"wrote {path}")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """Benchmarks of DESIGN section 10."""
     from usan_gym.bench import bench_env
@@ -89,6 +110,17 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--video-format", choices=["gif", "mp4"], default="gif")
     run.add_argument("--no-video", action="store_true", help="metrics only")
     run.set_defaults(func=cmd_run)
+
+    ev = sub.add_parser("evaluate", help="USAN vs baselines on every context: tables, CSV, JSON, plots")
+    ev.add_argument("--agents", default=None, help="comma separated (default: usan, its ablations and dwa)")
+    ev.add_argument("--envs", default="all", help="env ids, comma separated, or 'all'")
+    ev.add_argument("--episodes", type=int, default=3, help="episodes per env and agent")
+    ev.add_argument("--seed", type=int, default=1000, help="first episode seed (seeds seed..seed+episodes-1)")
+    ev.add_argument("--out", default="runs/evaluate", help="output folder ('' for none)")
+    ev.add_argument("--workers", type=int, default=2, help="worker processes of the local backend")
+    ev.add_argument("--backend", choices=["local", "ray"], default="local")
+    ev.add_argument("--json", action="store_true", help="print summary.json instead of the table")
+    ev.set_defaults(func=cmd_evaluate)
 
     bench = sub.add_parser("bench", help="speed benchmarks")
     bench.add_argument("part", choices=["env"], help="what to measure")

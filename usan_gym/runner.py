@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +27,11 @@ class EpisodeRecord:
         metrics: ``info["episode"]`` at the end.
         contexts: ``info["context"]`` at every step (reset included).
         frames: Animation frames (top-down beside camera) when recorded.
+        trace: Per-step records of the agent's decisions (agents with ``step_trace()``) with the true
+            context beside them.
+        path: (T, 2) robot positions [m].
+        final_view: The last top-down picture when asked for (for trajectory plots).
+        wall_s: Wall-clock seconds of the episode.
     """
 
     env_id: str
@@ -37,6 +43,10 @@ class EpisodeRecord:
     metrics: dict[str, float]
     contexts: list[str] = field(default_factory=list)
     frames: list[np.ndarray] = field(default_factory=list)
+    trace: list[dict[str, Any]] = field(default_factory=list)
+    path: np.ndarray | None = None
+    final_view: np.ndarray | None = None
+    wall_s: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
         """The record without frames, JSON-ready."""
@@ -47,33 +57,70 @@ class EpisodeRecord:
         }
 
 
-def make_agent(name: str, env: gym.Env, seed: int) -> Any:
-    """An agent by name (``random`` for now; the USAN and baseline agents join here)."""
+def _usan(env: gym.Env, seed: int, **kwargs: Any) -> Any:
+    from usan_gym.agents import UsanAgent
+
+    return UsanAgent.pretrained(limits=env.unwrapped.limits, **kwargs)
+
+
+def _dwa(env: gym.Env, seed: int) -> Any:
+    from usan_gym.agents import DwaAgent
+
+    return DwaAgent(env.unwrapped.limits)
+
+
+def _random(env: gym.Env, seed: int) -> Any:
     from usan_gym.agents import RandomAgent
 
-    agents: dict[str, Callable[[], Any]] = {"random": lambda: RandomAgent(seed)}
-    if name not in agents:
-        raise ValueError(f"unknown agent {name!r}; available: {sorted(agents)}")
-    return agents[name]()
+    return RandomAgent(seed)
+
+
+#: Agent name -> factory(env, seed). The ``usan_*`` variants are the ablations of DESIGN section 9.
+AGENT_FACTORIES: dict[str, Callable[[gym.Env, int], Any]] = {
+    "usan": _usan,
+    "usan_oracle": lambda env, seed: _usan(env, seed, context_source="oracle"),
+    "usan_weighted_sum": lambda env, seed: _usan(env, seed, method="weighted_sum"),
+    "usan_all_objectives": lambda env, seed: _usan(env, seed, all_objectives=True),
+    "dwa": _dwa,
+    "random": _random,
+}
+
+#: What ``usan-gym evaluate`` runs by default.
+DEFAULT_AGENTS: tuple[str, ...] = ("usan", "usan_oracle", "usan_weighted_sum", "usan_all_objectives", "dwa")
+
+
+def make_agent(name: str, env: gym.Env, seed: int) -> Any:
+    """An agent by name (see :data:`AGENT_FACTORIES`), built for ``env``'s robot limits."""
+    if name not in AGENT_FACTORIES:
+        raise ValueError(f"unknown agent {name!r}; available: {sorted(AGENT_FACTORIES)}")
+    return AGENT_FACTORIES[name](env, seed)
 
 
 def run_episode(env: gym.Env, agent: Any, env_id: str, agent_name: str, seed: int,
-                record_frames: bool = False) -> EpisodeRecord:
+                record_frames: bool = False, final_view: bool = False) -> EpisodeRecord:
     """Run one episode to its end (terminated or truncated).
 
+    Agents see observations only. Two optional hooks: ``reset()`` is called before the episode, and
+    ``observe_info(info)`` (used only by the oracle-context ablation) gets each step's ``info``.
+
     Args:
-        env: A usan-gym env (made with ``render_mode="rgb_array"`` when frames are recorded).
+        env: A usan-gym env (made with ``render_mode="rgb_array"`` when frames or views are recorded).
         agent: Anything with ``predict(obs, state, episode_start, deterministic) -> (action, state)``.
         env_id: Name for the record.
         agent_name: Name for the record.
         seed: Reset seed.
         record_frames: Keep top-down + camera frames for an animation.
+        final_view: Keep the last top-down picture (with the path) for trajectory plots.
     """
     from usan_gym.envs.render import compose_side_by_side
 
+    started = time.perf_counter()
     obs, info = env.reset(seed=seed)
     base = env.unwrapped
-    contexts, frames = [info["context"]], []
+    if hasattr(agent, "reset"):
+        agent.reset()
+    contexts, frames, trace = [info["context"]], [], []
+    path = [base.state.robot_pose[:2].copy()]
     state, start, total, steps = None, True, 0.0, 0
 
     def grab() -> None:
@@ -82,16 +129,24 @@ def run_episode(env: gym.Env, agent: Any, env_id: str, agent_name: str, seed: in
 
     grab()
     while True:
+        if hasattr(agent, "observe_info"):
+            agent.observe_info(info)
         action, state = agent.predict(obs, state=state, episode_start=np.array([start]), deterministic=True)
+        if hasattr(agent, "step_trace"):
+            trace.append({"t": steps * base.dt, "context": info["context"],
+                          "visual_context": info["visual_context"], **agent.step_trace()})
         start = False
         obs, reward, terminated, truncated, info = env.step(action)
         total += float(reward)
         steps += 1
         contexts.append(info["context"])
+        path.append(base.state.robot_pose[:2].copy())
         grab()
         if terminated or truncated:
             break
-    return EpisodeRecord(env_id, agent_name, seed, steps, total, info["outcome"], info["episode"], contexts, frames)
+    view = env.render() if final_view else None
+    return EpisodeRecord(env_id, agent_name, seed, steps, total, info["outcome"], info["episode"], contexts, frames,
+                         trace, np.asarray(path), view, time.perf_counter() - started)
 
 
 def write_run(records: list[EpisodeRecord], out: Path, fps: float, video_format: str = "gif") -> list[Path]:

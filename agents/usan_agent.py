@@ -1,0 +1,252 @@
+"""The USAN agent: context perception -> objective selection -> PaCcET local planner (DESIGN section 3).
+
+``UsanAgent.predict(obs)`` has the Stable-Baselines3 signature and uses observations only:
+
+* the robot camera -> the paper's CNN -> rolling mean -> visual context (art gallery / hallway /
+  vending machine / other), run every ``cnn_every`` steps;
+* tracked people -> grouping -> circularity and linearity -> linear SVM -> queue / O-formation;
+* camera detections + laser -> artwork / vending machine positions -> activity zones;
+* the sensed contexts -> :class:`ObjectiveSelector` -> cardinal objectives (+ a social goal from geometry
+  when the goal is a group or a queue) -> :class:`PaccetPlanner`.
+
+``context_source="oracle"`` replaces the two classifiers' labels by the ground truth that the runner
+passes through :meth:`observe_info` (the ablation); the geometry still comes from observations.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from usan_gym.geometry import wrap_angle
+from usan_gym.types import VISUAL_CONTEXTS, Context, RobotLimits
+
+from .formation import FormationClassifier, group_people
+from .localization import ObjectTracker
+from .planner import PaccetPlanner, PlanRecord
+from .scene import Group, Scene, estimate_corridor, scan_to_points
+from .selector import ObjectiveSelector, SelectorConfig, load_selector_config
+from .social_goals import group_join_pose, queue_join_point
+
+SCAN_FOV = np.radians(270.0)
+SCAN_RANGE = 10.0
+#: Half widths of an activity zone at the attended object and at the person [m].
+ZONE_HALF_OBJECT, ZONE_HALF_PERSON = 0.7, 0.45
+#: A person within this distance of a detected object attends to it [m].
+ATTENDING_DISTANCE = 3.2
+#: Final approach to a social goal: within this distance, stop and turn to the goal heading [m].
+ARRIVAL_RADIUS = 0.3
+ARRIVAL_TURN_GAIN = 2.0
+DWA_WEIGHTS = {"path": 0.6, "goal": 0.8, "obstacle": 0.01}
+
+
+def goal_point(goal_obs: np.ndarray) -> np.ndarray:
+    """(distance [m], bearing [rad]) -> robot-frame point (2,)."""
+    d, b = float(goal_obs[0]), float(goal_obs[1])
+    return np.array([d * np.cos(b), d * np.sin(b)])
+
+
+def tracked_people(obs: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (P, 2) and velocities (P, 2) of the valid tracker rows."""
+    if "people" not in obs:
+        return np.zeros((0, 2)), np.zeros((0, 2))
+    rows = np.asarray(obs["people"], dtype=np.float64)[np.asarray(obs["people_mask"]).astype(bool)]
+    return rows[:, 0:2], rows[:, 2:4]
+
+
+def activity_zone(object_xy: np.ndarray, person_xy: np.ndarray) -> np.ndarray:
+    """Trapezoid (4, 2) from an attended object to the person attending it (robot frame) [m]."""
+    d = person_xy - object_xy
+    n = d / max(float(np.linalg.norm(d)), 1e-9)
+    u = np.array([-n[1], n[0]])
+    return np.array([object_xy - ZONE_HALF_OBJECT * u, object_xy + ZONE_HALF_OBJECT * u,
+                     person_xy + ZONE_HALF_PERSON * u, person_xy - ZONE_HALF_PERSON * u])
+
+
+class UsanAgent:
+    """Unified socially-aware navigation (see module docstring).
+
+    Args:
+        limits: The robot's limits (shared with the env).
+        config: The objective table (default: ``configs/agents/usan.yaml``).
+        context_source: "perceived" (CNN + SVM) or "oracle" (ground-truth labels via :meth:`observe_info`).
+        method: "paccet" or "weighted_sum" (ablation).
+        all_objectives: Every objective on in every context (ablation).
+        context_classifier: A visual classifier with ``predict(image) -> (Context, probs)`` and ``reset()``;
+            default: the shipped CNN.
+        formation_classifier: Default: the shipped SVM.
+    """
+
+    def __init__(self, limits: RobotLimits | None = None, config: SelectorConfig | None = None,
+                 context_source: str = "perceived", method: str = "paccet", all_objectives: bool = False,
+                 context_classifier: Any = None, formation_classifier: FormationClassifier | None = None) -> None:
+        if context_source not in ("perceived", "oracle"):
+            raise ValueError(f"context_source must be 'perceived' or 'oracle', got {context_source!r}")
+        if method not in ("paccet", "weighted_sum"):
+            raise ValueError(f"method must be 'paccet' or 'weighted_sum', got {method!r}")
+        self.limits = limits or RobotLimits()
+        self.config = config or load_selector_config()
+        self.context_source = context_source
+        self.method = method
+        self.selector = ObjectiveSelector(self.config, all_objectives=all_objectives)
+        self.planner = PaccetPlanner(self.limits)
+        if context_classifier is None and context_source == "perceived":
+            from .context_cnn import ContextClassifier
+
+            context_classifier = ContextClassifier.pretrained(window=self.config.perception.smoothing_window)
+        self.context_classifier = context_classifier
+        self.formation = formation_classifier or FormationClassifier.pretrained()
+        self.objects = ObjectTracker(dt=self.limits.dt)
+        self._info: Mapping[str, Any] = {}
+        self.reset()
+
+    @classmethod
+    def pretrained(cls, **kwargs: Any) -> UsanAgent:
+        """The agent with the shipped CNN and SVM (keyword arguments as the constructor's)."""
+        return cls(**kwargs)
+
+    # ------------------------------------------------------------------ episode hooks
+    def reset(self) -> None:
+        """Forget the episode: smoothing window, tracked objects, step counter."""
+        if self.context_classifier is not None:
+            self.context_classifier.reset()
+        self.objects.reset()
+        self._step = 0
+        self._visual = (Context.OTHER, 0.0, np.full(4, 0.25))
+        self._last: dict[str, Any] = {}
+        self._info = {}
+
+    def observe_info(self, info: Mapping[str, Any]) -> None:
+        """Ground-truth labels for the oracle ablation (ignored by the perceived agent)."""
+        self._info = info
+
+    def step_trace(self) -> dict[str, Any]:
+        """The last decision, JSON-ready: objectives, perceived contexts, probabilities, fallback."""
+        return dict(self._last)
+
+    # ------------------------------------------------------------------ perception
+    def _visual_context(self, obs: Mapping[str, np.ndarray]) -> tuple[Context, float, np.ndarray]:
+        if self.context_source == "oracle":
+            ctx = Context(self._info.get("visual_context", Context.OTHER.value))
+            return ctx, 1.0, np.eye(len(VISUAL_CONTEXTS))[VISUAL_CONTEXTS.index(ctx)]
+        if self._step % self.config.perception.cnn_every == 0 and "image" in obs:
+            ctx, probs = self.context_classifier.predict(np.asarray(obs["image"]))
+            self._visual = (ctx, float(np.max(probs)), np.asarray(probs, dtype=np.float64))
+        return self._visual
+
+    def _group_context(self, positions: np.ndarray) -> tuple[Context | None, np.ndarray | None, float]:
+        """The largest sensed group, its context (queue / o_formation) and the SVM's confidence."""
+        th = self.config.thresholds
+        groups = [g for g in group_people(positions, th.group_link_distance) if len(g) >= th.min_group_size]
+        if not groups:
+            return None, None, 0.0
+        members = positions[max(groups, key=len)]
+        label, confidence = self.formation.decision(members)
+        if self.context_source == "oracle":
+            truth = self._info.get("context")
+            return (Context(truth) if truth in ("queue", "o_formation") else None), members, 1.0
+        if confidence < th.formation_confidence:
+            return None, members, confidence
+        return Context(label), members, confidence
+
+    def _activity_zones(self, obs: Mapping[str, np.ndarray], people: np.ndarray) -> list[np.ndarray]:
+        if "detections" not in obs or "scan" not in obs:
+            return []
+        self.objects.update_from_observation(obs)
+        zones = []
+        for obj in self.objects.objects_in_robot_frame():
+            if len(people) == 0:
+                break
+            d = np.linalg.norm(people - obj.position, axis=1)
+            k = int(np.argmin(d))
+            if d[k] <= ATTENDING_DISTANCE:
+                zones.append(activity_zone(obj.position, people[k]))
+        return zones
+
+    # ------------------------------------------------------------------ decision
+    def _scene(self, obs: Mapping[str, np.ndarray], group_ctx: Context | None, members: np.ndarray | None,
+               hallway: bool) -> tuple[Scene, np.ndarray | None]:
+        scan = np.asarray(obs["scan"], dtype=np.float64)
+        points = scan_to_points(scan, SCAN_FOV, SCAN_RANGE)
+        goal = goal_point(obs["goal"])
+        people, velocities = tracked_people(obs)
+        social = None
+        groups: list[Group] = []
+        th = self.config.thresholds
+        if group_ctx is Context.O_FORMATION and members is not None:
+            center = members.mean(axis=0)
+            groups.append(Group(center, float(np.mean(np.linalg.norm(members - center, axis=1)))))
+            if np.linalg.norm(goal - center) <= th.join_goal_distance:
+                social = np.asarray(group_join_pose(members), dtype=np.float64)
+        elif group_ctx is Context.QUEUE and members is not None:
+            near_head = np.min(np.linalg.norm(members - goal, axis=1))
+            if near_head <= th.join_goal_distance:
+                social = np.asarray(queue_join_point(members, goal), dtype=np.float64)
+        scene = Scene(
+            scan_points=points, goal=social[:2] if social is not None else goal,
+            people_positions=people, people_velocities=velocities, social_goal=social,
+            activity_zones=self._activity_zones(obs, people),
+            corridor=estimate_corridor(points, goal) if hallway else None, groups=groups,
+        )
+        return scene, social
+
+    def predict(self, observation: Mapping[str, np.ndarray], state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        """One control decision: the normalized action (2,) float32 and the unchanged ``state``."""
+        if episode_start is not None and bool(np.asarray(episode_start).reshape(-1)[0]) and self._step > 0:
+            self.reset()
+        for key in ("scan", "goal", "velocity"):
+            if key not in observation:
+                raise ValueError(f"UsanAgent needs the '{key}' observation (got {sorted(observation)})")
+        visual, confidence, probs = self._visual_context(observation)
+        people, _ = tracked_people(observation)
+        group_ctx, members, group_conf = self._group_context(people)
+        hallway = confidence >= self.config.thresholds.visual_confidence and visual is Context.HALLWAY
+        scene, social = self._scene(observation, group_ctx, members, hallway)
+        selection = self.selector.select(visual, confidence, group_ctx, has_social_goal=social is not None)
+        velocity = np.asarray(observation["velocity"], dtype=np.float64)
+        action, plan = self._act(scene, velocity, selection.objectives, selection.weights, social)
+        self._last = {
+            "objectives": list(selection.objectives), "visual": selection.visual_context.value,
+            "group": None if group_ctx is None else group_ctx.value, "group_confidence": group_conf,
+            "probs": [float(p) for p in probs], "fallback": bool(plan is not None and plan.fallback),
+        }
+        self._step += 1
+        return action, state
+
+    def _act(self, scene: Scene, velocity: np.ndarray, objectives: tuple[str, ...], weights: dict[str, float],
+             social: np.ndarray | None) -> tuple[np.ndarray, PlanRecord | None]:
+        if social is not None and np.linalg.norm(social[:2]) < ARRIVAL_RADIUS:
+            # Final approach: stand at the slot / the tail and face along the social goal's heading.
+            omega = float(np.clip(ARRIVAL_TURN_GAIN * wrap_angle(social[2]), -self.limits.omega_max,
+                                  self.limits.omega_max))
+            return self.limits.normalize(0.0, omega), None
+        plan = self.planner.plan(scene, velocity, objectives, weights=weights, method=self.method)
+        return np.asarray(plan.action, dtype=np.float32), plan
+
+
+class DwaAgent:
+    """The traditional local planner of DESIGN section 9.
+
+    The same sampler and dynamic window as USAN, objectives goal + path + obstacle only, a weighted sum
+    with ROS base_local_planner's biases (path 0.6, goal 0.8, obstacle 0.01). It takes the goal
+    literally and knows nothing social.
+    """
+
+    def __init__(self, limits: RobotLimits | None = None) -> None:
+        self.limits = limits or RobotLimits()
+        self.planner = PaccetPlanner(self.limits)
+
+    def reset(self) -> None:
+        """Nothing to forget."""
+
+    def predict(self, observation: Mapping[str, np.ndarray], state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        """One control decision: the normalized action (2,) float32 and the unchanged ``state``."""
+        scan = np.asarray(observation["scan"], dtype=np.float64)
+        scene = Scene(scan_points=scan_to_points(scan, SCAN_FOV, SCAN_RANGE), goal=goal_point(observation["goal"]))
+        plan = self.planner.plan(scene, np.asarray(observation["velocity"], dtype=np.float64),
+                                 ("goal", "path", "obstacle"), weights=DWA_WEIGHTS, method="weighted_sum")
+        return np.asarray(plan.action, dtype=np.float32), state

@@ -1,0 +1,24 @@
+# USAN objective selection (DESIGN section 7): context -> cardinal objectives.
+# `always` objectives are on in every context (reaching the goal, following the path, avoiding
+# collisions); each context adds its cardinal objectives. Names are checked against the planner's
+# objective registry when this file is loaded.
+always: [goal, path, obstacle]
+contexts:
+  art_gallery: [personal_space, activity_space]
+  hallway: [personal_space, right_side]
+  o_formation: [personal_space, o_space, social_goal]
+  queue: [personal_space, social_goal]
+  vending_machine: [personal_space, activity_space]
+  other: [personal_space]   # the paper's "sub-optimal traditional behaviour": goal, obstacles, personal space
+# PaCcET weights per context (default 1 for every objective not listed).
+weights:
+  hallway: {right_side: 1.0}
+thresholds:
+  visual_confidence: 0.55    # below: the visual context falls back to "other"
+  formation_confidence: 0.7  # SVM confidence needed to add a group context
+  min_group_size: 3          # tracked people clustered together before the SVM is asked
+  group_link_distance: 1.6   # [m] single-linkage distance for grouping tracked people
+  join_goal_distance: 2.0    # [m] the goal lies within this of a group/queue: join it (social goal)
+perception:
+  cnn_every: 2               # run the CNN every N control steps (context changes slowly)
+  smoothing_window: 5        # rolling mean of the CNN's class probabilities [frames]
