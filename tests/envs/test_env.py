@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import usan_gym
 from usan_gym.envs.layouts import WALL_THICKNESS
 from usan_gym.envs.social_nav_env import SocialNavEnv
 from usan_gym.envs.world import World
-
-import usan_gym
 from usan_gym.scenario import deep_merge
 from usan_gym.types import OBSERVATION_KEYS, OUTCOMES, Context, RobotLimits
 

@@ -2,9 +2,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from usan_gym.envs.layouts import _path_cuts_queue, build_layout
 from usan_gym.envs.textures import STYLES, generate_texture
-
 from usan_gym.geometry import point_segment_distance, points_in_polygon, segments_intersect, wrap_angle
 from usan_gym.registration import SCENARIOS
 from usan_gym.scenario import load_scenario

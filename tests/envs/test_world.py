@@ -10,11 +10,11 @@ import numpy as np
 import psutil
 import pybullet as p
 import pytest
+
+import usan_gym  # noqa: F401 - registers the ids
 from usan_gym.envs.layout import Box, Layout, PersonSpec
 from usan_gym.envs.tracking import detections_from_segmentation
 from usan_gym.envs.world import PARKED_Z, World
-
-import usan_gym  # noqa: F401 - registers the ids
 from usan_gym.scenario import AppearanceConfig, CameraConfig, DetectionConfig, LaserConfig
 from usan_gym.types import DETECTION_CLASSES
 

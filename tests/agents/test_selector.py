@@ -1,0 +1,65 @@
+from __future__ import annotations
+
+from importlib import resources
+
+import pytest
+import yaml
+
+from usan_gym.agents.selector import ObjectiveSelector, selector_config_from_mapping
+from usan_gym.types import Context
+
+KNOWN = ("goal", "path", "obstacle", "personal_space", "activity_space", "right_side", "o_space", "social_goal")
+
+
+def _shipped() -> dict:
+    return yaml.safe_load(resources.files("usan_gym.configs.agents").joinpath("usan.yaml").read_text())
+
+
+def _selector(**kw) -> ObjectiveSelector:
+    return ObjectiveSelector(selector_config_from_mapping(_shipped(), KNOWN, "usan.yaml"), **kw)
+
+
+def test_design_table() -> None:
+    sel = _selector()
+    assert sel.select(Context.HALLWAY, 0.9).objectives == ("goal", "path", "obstacle", "personal_space", "right_side")
+    assert set(sel.select(Context.ART_GALLERY, 0.9).objectives) >= {"personal_space", "activity_space"}
+    assert "activity_space" in sel.select(Context.VENDING_MACHINE, 0.9).objectives
+    group = sel.select(Context.OTHER, 0.9, Context.O_FORMATION, has_social_goal=True).objectives
+    assert {"o_space", "social_goal", "personal_space"} <= set(group)
+    queue = sel.select(Context.VENDING_MACHINE, 0.9, Context.QUEUE, has_social_goal=True)
+    assert {"social_goal", "activity_space"} <= set(queue.objectives)
+
+
+def test_low_confidence_falls_back_to_other_and_no_social_goal_without_one() -> None:
+    sel = _selector()
+    s = sel.select(Context.HALLWAY, 0.3)
+    assert s.visual_context is Context.OTHER and "right_side" not in s.objectives
+    assert "social_goal" not in sel.select(Context.OTHER, 0.9, Context.O_FORMATION).objectives
+
+
+def test_all_objectives_ablation() -> None:
+    s = _selector(all_objectives=True).select(Context.OTHER, 0.9, has_social_goal=True)
+    assert set(s.objectives) == set(KNOWN)
+
+
+@pytest.mark.parametrize(("patch", "field", "words"), [
+    ({"contexts": {**_shipped()["contexts"], "hallway": ["walk_fast"]}}, "contexts.hallway", "unknown objectives"),
+    ({"contexts": {**_shipped()["contexts"], "moon": ["goal"]}}, "contexts.moon", "unknown context"),
+    ({"always": "goal"}, "always", "list"),
+    ({"thresholds": {"visual_confidence": -1}}, "thresholds.visual_confidence", "positive"),
+    ({"thresholds": {"min_group_size": 2.5}}, "thresholds.min_group_size", "integer"),
+    ({"perception": {"cnn_rate": 2}}, "perception.cnn_rate", "unknown key"),
+    ({"weights": {"hallway": {"right_side": 0}}}, "weights.hallway.right_side", "positive"),
+    ({"extra": 1}, "extra", "unknown key"),
+])
+def test_bad_table_names_field_and_file(patch: dict, field: str, words: str) -> None:
+    with pytest.raises(ValueError) as err:
+        selector_config_from_mapping({**_shipped(), **patch}, KNOWN, "my.yaml")
+    assert f"'{field}'" in str(err.value) and "my.yaml" in str(err.value) and words in str(err.value)
+
+
+def test_missing_context() -> None:
+    data = _shipped()
+    del data["contexts"]["queue"]
+    with pytest.raises(ValueError, match="missing contexts"):
+        selector_config_from_mapping(data, KNOWN, "x.yaml")

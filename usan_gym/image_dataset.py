@@ -1,0 +1,407 @@
+"""Rendered robot-camera images of the four visual contexts, for the context CNN (DESIGN section 6).
+
+Images come from the simulator itself: :class:`usan_gym.envs.social_nav_env.SocialNavEnv` builds a
+randomized world per reset (layout, textures, colours, lighting, people), and the camera is then put
+at random poses inside a region of the wanted class, facing into the room:
+
+* ``art_gallery`` / ``vending_machine``: towards one of the region's artworks / machines (the class's
+  landmark), from 1.2-4.5 m in front of it, with +-20 deg of yaw jitter (it stays in the 60 deg view);
+* ``hallway``: along the corridor, either way, +-20 deg;
+* ``other``: towards a random point of the room at least 2.5 m away.
+
+Candidate positions keep 0.4 m from every obstacle face and 0.45 m from every person. The camera's
+height and pitch are drawn per image (mount height +- 0.15 m, pitch +- 8 deg) and the robot body is
+moved to the pose, so the images look like the env's ``image`` observation. The label is
+``layout.visual_context_at(camera position)``, the env's own ground truth (groups and queues are
+overlays: what a camera sees is the room).
+
+Sources per class (scenario, share): the single-context scenario of the class, the join tasks for
+variety (queue rooms are vending areas, group lobbies are "other"), and the ``multi_context`` building
+(its corridor, gallery, lobby, vending area and kitchen), see :data:`SOURCES`.
+
+Splits come from disjoint seed ranges: reset seed = ``SPLIT_INDEX * 10**9 + seed * 10**6 +
+source * 10**5 + k`` (``seed`` in [0, 999], at most 10**5 resets per source), and the pose generator of
+each reset is seeded from ``(reset seed, GENERATOR_VERSION)``, so an image follows from its reset seed
+alone and the same arguments give the same dataset. The ``shifted`` split overrides the appearance with
+families never used by train / val / test (:data:`SHIFTED_APPEARANCE`); the others keep the scenario
+defaults (textures stripes / checker / noise / blobs / gradient, palettes warm / cool / neutral).
+
+On-disk format (a folder):
+
+* ``images.npz`` (``numpy.savez_compressed``): ``images`` uint8 (N, S, S, 3); ``labels`` int64 (N,),
+  index into the class names (:data:`usan_gym.types.VISUAL_CONTEXTS` order: art_gallery, hallway,
+  other, vending_machine); ``seeds`` int64 (N,), the reset seed of each image; ``poses`` float32 (N, 3),
+  camera pose (x [m], y [m], yaw [rad]) in its world; ``sources`` int64 (N,), index into the
+  manifest's ``sources``.
+* ``manifest.json``: ``format`` ("usan-gym-images"), ``generator_version``, ``split``, ``size``,
+  ``seed``, ``per_class``, ``classes``, ``counts`` (class -> images), ``sources`` (scenario names),
+  ``source_counts`` (scenario -> class -> images), ``seeds`` ({"min", "max", "resets"}),
+  ``poses_per_reset``, ``appearance`` (the overrides used, {} for the defaults).
+
+Only :func:`generate_images` needs the simulator (imported lazily); :func:`load_dataset` is numpy only.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from usan_gym.geometry import point_segment_distance, points_in_polygon
+from usan_gym.types import VISUAL_CONTEXTS, Context
+
+GENERATOR_VERSION = 1
+FORMAT = "usan-gym-images"
+SPLITS: tuple[str, ...] = ("train", "val", "test", "shifted")
+CLASS_NAMES: tuple[str, ...] = tuple(c.value for c in VISUAL_CONTEXTS)
+MAX_SEED = 999
+RESETS_PER_SOURCE = 10**5
+
+#: Appearance families of the ``shifted`` split, disjoint from the scenario defaults.
+SHIFTED_APPEARANCE: dict[str, Any] = {
+    "texture_styles": ["marble", "tartan", "dots"],
+    "palette": ["pastel", "vivid", "dark"],
+    "light_ambient": [0.35, 0.48],
+    "light_diffuse": [0.62, 0.8],
+}
+
+#: Class -> ((scenario, share of that class's images), ...); the shares of a class sum to 1.
+SOURCES: dict[str, tuple[tuple[str, float], ...]] = {
+    "art_gallery": (("art_gallery", 0.7), ("multi_context", 0.3)),
+    "hallway": (("hallway", 0.7), ("multi_context", 0.3)),
+    "other": (("other", 0.5), ("join_group", 0.2), ("multi_context", 0.3)),
+    "vending_machine": (("vending_machine", 0.5), ("join_queue", 0.2), ("multi_context", 0.3)),
+}
+SOURCE_SCENARIOS: tuple[str, ...] = ("hallway", "art_gallery", "vending_machine", "other", "join_group",
+                                     "join_queue", "multi_context")
+
+#: Camera randomization applied to every scenario (pixel size is set per dataset).
+CAMERA_JITTER: dict[str, float] = {"mount_height_jitter": 0.15, "pitch_jitter": 8.0}
+
+LANDMARKS: dict[str, str] = {"art_gallery": "artwork", "vending_machine": "vending_machine"}
+OBSTACLE_CLEARANCE = 0.4  # [m] camera position to any obstacle face
+PERSON_CLEARANCE = 0.45  # [m] camera position to any person centre
+YAW_JITTER = np.radians(20.0)  # [rad]
+LANDMARK_DISTANCE = (1.2, 4.5)  # [m] in front of the landmark
+LANDMARK_LATERAL = 2.0  # [m] +- along the landmark's wall
+MIN_LOOK_DISTANCE = 2.5  # [m] "other": to the look-at point
+CANDIDATES = 96
+
+
+@dataclass(frozen=True)
+class ImageDataset:
+    """Images and labels of one split (see the module docstring for the fields)."""
+
+    images: np.ndarray
+    labels: np.ndarray
+    seeds: np.ndarray
+    poses: np.ndarray
+    sources: np.ndarray
+    manifest: dict[str, Any] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(len(self.labels))
+
+    @property
+    def classes(self) -> tuple[str, ...]:
+        """Class names, index = label."""
+        return tuple(self.manifest.get("classes", CLASS_NAMES))
+
+
+# ----------------------------------------------------------------------------- seeds and quotas
+def reset_seed(split: str, seed: int, source: int, k: int) -> int:
+    """The env reset seed of the ``k``-th reset of ``source`` in ``split`` (disjoint across splits).
+
+    Formula: ``SPLITS.index(split) * 10**9 + seed * 10**6 + source * 10**5 + k``.
+    """
+    _check_split_seed(split, seed)
+    if not 0 <= k < RESETS_PER_SOURCE:
+        raise ValueError(f"reset index must be in [0, {RESETS_PER_SOURCE}), got {k}")
+    return SPLITS.index(split) * 10**9 + seed * 10**6 + source * RESETS_PER_SOURCE + k
+
+
+def _check_split_seed(split: str, seed: int) -> None:
+    if split not in SPLITS:
+        raise ValueError(f"split must be one of {list(SPLITS)}, got {split!r}")
+    if not 0 <= int(seed) <= MAX_SEED:
+        raise ValueError(f"seed must be in [0, {MAX_SEED}] (keeps the splits' seed ranges disjoint), got {seed}")
+
+
+def source_quotas(per_class: int) -> dict[str, dict[str, int]]:
+    """Images wanted from each scenario for each class: scenario -> class -> count.
+
+    Each class's ``per_class`` images are split by the shares of :data:`SOURCES` (floor), the
+    remainder going to the class's first source.
+    """
+    if per_class < 1:
+        raise ValueError(f"per_class must be at least 1, got {per_class}")
+    quotas: dict[str, dict[str, int]] = {s: {} for s in SOURCE_SCENARIOS}
+    for cls, shares in SOURCES.items():
+        counts = [int(np.floor(per_class * share)) for _, share in shares]
+        counts[0] += per_class - sum(counts)
+        for (scenario, _), n in zip(shares, counts, strict=True):
+            if n > 0:
+                quotas[scenario][cls] = n
+    return {s: q for s, q in quotas.items() if q}
+
+
+# ----------------------------------------------------------------------------- pose sampling
+def visual_contexts(layout: Any, points: np.ndarray) -> np.ndarray:
+    """Visual context value (str) of each point (P, 2): vectorized :meth:`Layout.visual_context_at`.
+
+    The last region containing a point wins; group and queue regions are skipped.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    out = np.full(len(pts), layout.default_context.value, dtype=object)
+    for region in layout.regions:
+        if region.context in (Context.O_FORMATION, Context.QUEUE):
+            continue
+        out[region.contains(pts)] = region.context.value
+    return out
+
+
+def _clear(layout: Any, points: np.ndarray, people_xy: np.ndarray) -> np.ndarray:
+    """Bool (P,): points at least the clearances away from obstacle faces and people."""
+    ok = np.ones(len(points), dtype=bool)
+    segments = layout.obstacle_segments()
+    if len(segments):
+        ok &= point_segment_distance(points, segments).min(axis=1) >= OBSTACLE_CLEARANCE
+    if len(people_xy):
+        ok &= np.linalg.norm(points[:, None, :] - people_xy[None], axis=-1).min(axis=1) >= PERSON_CLEARANCE
+    return ok
+
+
+def _points_in_regions(polygons: list[np.ndarray], rng: np.random.Generator, m: int) -> np.ndarray:
+    """(m, 2) points drawn uniformly in the bounding boxes of randomly chosen region polygons [m]."""
+    lo = np.array([p.min(axis=0) for p in polygons])
+    hi = np.array([p.max(axis=0) for p in polygons])
+    pick = rng.integers(len(polygons), size=m)
+    return rng.uniform(lo[pick], hi[pick])
+
+
+def _landmark_candidates(layout: Any, cls: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray] | None:
+    """Candidate positions (m, 2) in front of the class's landmarks and the points they look at (m, 2)."""
+    kind = LANDMARKS[cls]
+    boxes = [b for b in layout.boxes if b.kind == kind]
+    if not boxes:
+        return None
+    centers = np.array([b.center[:2] for b in boxes], dtype=np.float64)
+    boxes = [b for b, here in zip(boxes, visual_contexts(layout, centers) == cls, strict=True) if here]
+    if not boxes:
+        return None
+    centers = np.array([b.center[:2] for b in boxes], dtype=np.float64)
+    yaws = np.array([b.yaw for b in boxes])
+    depth = np.array([b.size[1] / 2 for b in boxes])
+    pick = rng.integers(len(boxes), size=CANDIDATES)
+    # Objects face yaw - pi/2 (their width runs along yaw): the normal points into the room.
+    normal = np.stack([np.cos(yaws[pick] - np.pi / 2), np.sin(yaws[pick] - np.pi / 2)], axis=1)
+    tangent = np.stack([np.cos(yaws[pick]), np.sin(yaws[pick])], axis=1)
+    distance = depth[pick] + rng.uniform(*LANDMARK_DISTANCE, CANDIDATES)
+    lateral = rng.uniform(-LANDMARK_LATERAL, LANDMARK_LATERAL, CANDIDATES)
+    positions = centers[pick] + normal * distance[:, None] + tangent * lateral[:, None]
+    return positions, centers[pick]
+
+
+def _room_candidates(layout: Any, cls: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray] | None:
+    """Candidate positions (m, 2) in the class's regions and look-at points (m, 2).
+
+    Hallways look along the region's long axis (either way); other rooms at a random point of the
+    region at least :data:`MIN_LOOK_DISTANCE` away.
+    """
+    polygons = [r.polygon for r in layout.regions if r.context.value == cls]
+    if not polygons:
+        return None
+    positions = _points_in_regions(polygons, rng, CANDIDATES)
+    if cls == Context.HALLWAY.value:
+        ext = np.array([p.max(axis=0) - p.min(axis=0) for p in polygons])
+        along_x = ext[:, 0] >= ext[:, 1]
+        # Axis of the region each candidate falls in (the first hallway polygon containing it).
+        inside = np.stack([points_in_polygon(positions, p) for p in polygons], axis=1)
+        owner = np.argmax(inside, axis=1)
+        axis = np.where(along_x[owner][:, None], [[1.0, 0.0]], [[0.0, 1.0]])
+        sign = np.where(rng.random(CANDIDATES) < 0.5, -1.0, 1.0)[:, None]
+        return positions, positions + 5.0 * sign * axis
+    targets = _points_in_regions(polygons, rng, CANDIDATES)
+    far = np.linalg.norm(targets - positions, axis=1) >= MIN_LOOK_DISTANCE
+    return positions[far], targets[far]
+
+
+def sample_poses(layout: Any, cls: str, people_xy: np.ndarray, rng: np.random.Generator, n: int) -> np.ndarray:
+    """Up to ``n`` camera poses (k, 3) = (x [m], y [m], yaw [rad]) of class ``cls`` in ``layout``.
+
+    Candidates come from :func:`_landmark_candidates` (galleries, vending areas) or
+    :func:`_room_candidates` (hallways, other rooms); those whose visual context is ``cls`` and that
+    keep the clearances are kept; yaw = bearing to the look-at point + U(-20, 20) deg.
+    """
+    make = _landmark_candidates if cls in LANDMARKS else _room_candidates
+    found = make(layout, cls, rng)
+    if found is None:
+        return np.zeros((0, 3))
+    positions, targets = found
+    ok = (visual_contexts(layout, positions) == cls) & _clear(layout, positions, people_xy)
+    positions, targets = positions[ok][:n], targets[ok][:n]
+    d = targets - positions
+    yaw = np.arctan2(d[:, 1], d[:, 0]) + rng.uniform(-YAW_JITTER, YAW_JITTER, len(positions))
+    yaw = (yaw + np.pi) % (2 * np.pi) - np.pi
+    return np.concatenate([positions, yaw[:, None]], axis=1)
+
+
+# ----------------------------------------------------------------------------- generation
+def scenario_overrides(split: str, size: int) -> dict[str, Any]:
+    """The ``scenario_overrides`` of every env of a split: camera size and jitter, shifted appearance."""
+    overrides: dict[str, Any] = {"sensors": {"camera": {"width": int(size), "height": int(size), **CAMERA_JITTER}}}
+    if split == "shifted":
+        overrides["appearance"] = dict(SHIFTED_APPEARANCE)
+    return overrides
+
+
+def _render(env: Any, poses: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Images (k, S, S, 3) uint8 at ``poses``, each with its own camera height and pitch."""
+    world, cam = env.world, env.scenario.sensors.camera
+    images = []
+    for pose in poses:  # one render call per pose: PyBullet renders one view at a time
+        world.camera_height = cam.mount_height + rng.uniform(-1, 1) * cam.mount_height_jitter
+        world.camera_pitch = np.radians(cam.pitch + rng.uniform(-1, 1) * cam.pitch_jitter)
+        world.set_robot_pose(pose)
+        images.append(world.camera_image(pose, segmentation=False)[0])
+    return np.stack(images) if images else np.zeros((0, cam.height, cam.width, 3), np.uint8)
+
+
+def generate_images(split: str, per_class: int, size: int = 64, seed: int = 0, poses_per_reset: int = 4,
+                    progress: bool = False) -> ImageDataset:
+    """Render ``per_class`` images of each visual context for ``split`` (see module docstring).
+
+    Args:
+        split: One of :data:`SPLITS`.
+        per_class: Images per class (>= 1).
+        size: Square image side [px] (>= 8).
+        seed: Dataset seed in [0, 999]; with ``split`` it fixes every reset seed.
+        poses_per_reset: Most images of one class taken from one reset (world) of a scenario.
+        progress: Show a tqdm bar (stderr).
+
+    Returns:
+        The dataset, with its manifest filled in.
+
+    Raises:
+        ValueError: For a bad split, seed, size or count, or when a scenario stops yielding poses.
+    """
+    from tqdm import tqdm
+
+    from usan_gym.envs.social_nav_env import SocialNavEnv
+
+    _check_split_seed(split, seed)
+    if size < 8 or poses_per_reset < 1:
+        raise ValueError(f"size must be >= 8 and poses_per_reset >= 1, got {size}, {poses_per_reset}")
+    quotas = source_quotas(per_class)
+    parts: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    source_counts: dict[str, dict[str, int]] = {}
+    seeds_used: list[int] = []
+    bar = tqdm(total=per_class * len(CLASS_NAMES), desc=f"images {split}", unit="img", disable=not progress)
+    overrides = scenario_overrides(split, size)
+    for scenario, quota in quotas.items():
+        src = SOURCE_SCENARIOS.index(scenario)
+        env = SocialNavEnv(scenario, observe=["velocity"], scenario_overrides=overrides)
+        try:
+            remaining = dict(quota)
+            for k in range(RESETS_PER_SOURCE):
+                if not any(remaining.values()):
+                    break
+                if k >= 50 * max(1, sum(quota.values())):
+                    raise ValueError(f"scenario {scenario!r} yields too few poses for {remaining}")
+                rs = reset_seed(split, seed, src, k)
+                env.reset(seed=rs)
+                seeds_used.append(rs)
+                rng = np.random.default_rng((rs, GENERATOR_VERSION))
+                people = env.crowd.positions[np.asarray(env.crowd.active, dtype=bool)]
+                for cls in CLASS_NAMES:
+                    want = min(remaining.get(cls, 0), poses_per_reset)
+                    if want == 0:
+                        continue
+                    poses = sample_poses(env.layout, cls, people, rng, want)
+                    labels = np.array([CLASS_NAMES.index(env.layout.visual_context_at(q[:2]).value)
+                                       for q in poses], dtype=np.int64)
+                    if np.any(labels != CLASS_NAMES.index(cls)):
+                        raise ValueError(f"pose sampler left the {cls} region in {scenario} (seed {rs})")
+                    images = _render(env, poses, rng)
+                    parts.append((images, labels, np.full(len(poses), rs, np.int64), poses.astype(np.float32),
+                                  np.full(len(poses), src, np.int64)))
+                    remaining[cls] -= len(poses)
+                    bar.update(len(poses))
+        finally:
+            env.close()
+        source_counts[scenario] = dict(quota)
+    bar.close()
+    images, labels, seeds, poses, sources = (np.concatenate(x) for x in zip(*parts, strict=True))
+    manifest = {
+        "format": FORMAT,
+        "generator_version": GENERATOR_VERSION,
+        "split": split,
+        "size": int(size),
+        "seed": int(seed),
+        "per_class": int(per_class),
+        "classes": list(CLASS_NAMES),
+        "counts": {c: int(np.sum(labels == i)) for i, c in enumerate(CLASS_NAMES)},
+        "sources": list(SOURCE_SCENARIOS),
+        "source_counts": source_counts,
+        "seeds": {"min": int(min(seeds_used)), "max": int(max(seeds_used)), "resets": len(seeds_used)},
+        "poses_per_reset": int(poses_per_reset),
+        "appearance": dict(SHIFTED_APPEARANCE) if split == "shifted" else {},
+    }
+    return ImageDataset(images, labels, seeds, poses, sources, manifest)
+
+
+# ----------------------------------------------------------------------------- storage
+def save_dataset(dataset: ImageDataset, folder: str | Path) -> Path:
+    """Write ``images.npz`` and ``manifest.json`` into ``folder`` (created); returns the folder."""
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(out / "images.npz", images=dataset.images, labels=dataset.labels, seeds=dataset.seeds,
+                        poses=dataset.poses, sources=dataset.sources)
+    (out / "manifest.json").write_text(json.dumps(dataset.manifest, indent=2) + "\n")
+    return out
+
+
+def load_dataset(folder: str | Path) -> ImageDataset:
+    """Read a dataset folder written by :func:`save_dataset` and check it.
+
+    Raises:
+        FileNotFoundError: When the folder or its files are missing.
+        ValueError: For a corrupt or inconsistent file (shapes, dtypes, labels out of range).
+    """
+    root = Path(folder)
+    npz_path, manifest_path = root / "images.npz", root / "manifest.json"
+    for path in (npz_path, manifest_path):
+        if not path.is_file():
+            raise FileNotFoundError(f"image dataset: {path} not found")
+    try:
+        manifest = json.loads(manifest_path.read_text())
+    except json.JSONDecodeError as err:
+        raise ValueError(f"image dataset: {manifest_path} is not valid JSON ({err})") from err
+    if not isinstance(manifest, Mapping) or manifest.get("format") != FORMAT:
+        raise ValueError(f"image dataset: {manifest_path} is not a {FORMAT!r} manifest")
+    try:
+        with np.load(npz_path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in ("images", "labels", "seeds", "poses", "sources")}
+    except (OSError, ValueError, KeyError) as err:
+        raise ValueError(f"image dataset: cannot read {npz_path} ({err})") from err
+    return _validated(arrays, dict(manifest), npz_path)
+
+
+def _validated(arrays: dict[str, np.ndarray], manifest: dict[str, Any], path: Path) -> ImageDataset:
+    images, labels = arrays["images"], arrays["labels"]
+    n = len(labels)
+    if images.dtype != np.uint8 or images.ndim != 4 or images.shape[-1] != 3 or len(images) != n:
+        raise ValueError(f"image dataset {path}: images must be uint8 (N, S, S, 3) with N = {n} labels, "
+                         f"got {images.dtype} {images.shape}")
+    if any(len(arrays[k]) != n for k in ("seeds", "poses", "sources")):
+        raise ValueError(f"image dataset {path}: seeds / poses / sources must have {n} rows")
+    classes = manifest.get("classes", list(CLASS_NAMES))
+    if n and (labels.min() < 0 or labels.max() >= len(classes)):
+        raise ValueError(f"image dataset {path}: labels must be in [0, {len(classes)}), "
+                         f"got [{labels.min()}, {labels.max()}]")
+    return ImageDataset(images, labels.astype(np.int64), arrays["seeds"].astype(np.int64),
+                        arrays["poses"].astype(np.float32), arrays["sources"].astype(np.int64), manifest)
