@@ -91,7 +91,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 #: Modules adding further subcommands (see ``usan_gym.commands``).
-COMMAND_MODULES: tuple[str, ...] = ()
+COMMAND_MODULES: tuple[str, ...] = ("usan_gym.commands.formation",)
 
 
 def build_parser() -> argparse.ArgumentParser:

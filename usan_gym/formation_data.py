@@ -292,7 +292,7 @@ def measure_localization(env_ids: Sequence[str] = ("usan/ArtGallery-v0", "usan/V
 
     result: dict[str, Any] = {}
     for env_id in env_ids:
-        env = gym.make(env_id, observe=["scan", "detections", "detections_mask", "velocity"])
+        env = gym.make(env_id, observe=["scan", "detections", "detections_mask", "velocity", "people", "people_mask"])
         centre_err, outline_err, track_err, tracked = [], [], [], 0
         try:
             for ep in range(episodes):
@@ -302,7 +302,8 @@ def measure_localization(env_ids: Sequence[str] = ("usan/ArtGallery-v0", "usan/V
                 tracker = ObjectTracker()
                 for _ in range(steps):
                     pose = base.state.robot_pose
-                    objects = localize_objects(obs["detections"], obs["detections_mask"], obs["scan"])
+                    people = obs["people"][obs["people_mask"].astype(bool), :2]
+                    objects = localize_objects(obs["detections"], obs["detections_mask"], obs["scan"], people=people)
                     tracker.update(obs["velocity"], objects)
                     truth = _box_targets(base.layout, pose)
                     for kind, (centres, feet) in truth.items():
