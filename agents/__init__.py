@@ -17,6 +17,18 @@ _EXPORTS: dict[str, str] = {
     "ObjectTracker": "usan_gym.agents.localization",
     "localize_objects": "usan_gym.agents.localization",
     "ObjectiveSelector": "usan_gym.agents.selector",
+    "UsanAgent": "usan_gym.agents.usan_agent",
+    "DwaAgent": "usan_gym.agents.usan_agent",
+    "PaccetPlanner": "usan_gym.agents.planner",
+    "PlanRecord": "usan_gym.agents.planner",
+    "Scene": "usan_gym.agents.scene",
+    "OBJECTIVES": "usan_gym.agents.objectives",
+    "paccet_scores": "usan_gym.agents.paccet",
+    "pareto_front_mask": "usan_gym.agents.paccet",
+    "weighted_sum_scores": "usan_gym.agents.paccet",
+    "group_join_pose": "usan_gym.agents.social_goals",
+    "queue_join_point": "usan_gym.agents.social_goals",
+    "ContextClassifier": "usan_gym.agents.context_cnn",
     "load_selector_config": "usan_gym.agents.selector",
 }
 

@@ -58,7 +58,7 @@ class SelectorConfig:
 
     always: tuple[str, ...]
     contexts: dict[Context, tuple[str, ...]]
-    weights: dict[Context, dict[str, float]] = field(default_factory=dict)
+    weights: dict[Context | None, dict[str, float]] = field(default_factory=dict)  # None: the default row
     thresholds: Thresholds = field(default_factory=Thresholds)
     perception: PerceptionRates = field(default_factory=PerceptionRates)
 
@@ -128,9 +128,9 @@ def selector_config_from_mapping(data: Any, known_objectives: Iterable[str],
     missing = [c.value for c in Context if c not in contexts]
     if missing:
         raise _fail(source, "contexts", f"missing contexts {missing}")
-    weights: dict[Context, dict[str, float]] = {}
+    weights: dict[Context | None, dict[str, float]] = {}
     for key, table in (data.get("weights") or {}).items():
-        ctx = _context(key, source, f"weights.{key}")
+        ctx = None if key == "default" else _context(key, source, f"weights.{key}")
         if not isinstance(table, Mapping):
             raise _fail(source, f"weights.{key}", "must map objective names to weights")
         _names(list(table), known, source, f"weights.{key}")
@@ -211,6 +211,7 @@ class ObjectiveSelector:
             names = [n for n in names if n != "social_goal"]
         objectives = tuple(dict.fromkeys(names))
         weights = {n: 1.0 for n in objectives}
+        weights.update({k: v for k, v in cfg.weights.get(None, {}).items() if k in weights})
         for ctx in contexts:
             weights.update({k: v for k, v in cfg.weights.get(ctx, {}).items() if k in weights})
         return Selection(visual, group, objectives, weights)

@@ -25,7 +25,7 @@ from usan_gym.types import VISUAL_CONTEXTS, Context, RobotLimits
 
 from .formation import FormationClassifier, group_people
 from .localization import ObjectTracker
-from .planner import PaccetPlanner, PlanRecord
+from .planner import DWA_OBJECTIVES, DWA_WEIGHTS, PaccetPlanner, PlanRecord
 from .scene import Group, Scene, estimate_corridor, scan_to_points
 from .selector import ObjectiveSelector, SelectorConfig, load_selector_config
 from .social_goals import group_join_pose, queue_join_point
@@ -39,7 +39,6 @@ ATTENDING_DISTANCE = 3.2
 #: Final approach to a social goal: within this distance, stop and turn to the goal heading [m].
 ARRIVAL_RADIUS = 0.3
 ARRIVAL_TURN_GAIN = 2.0
-DWA_WEIGHTS = {"path": 0.6, "goal": 0.8, "obstacle": 0.01}
 
 
 def goal_point(goal_obs: np.ndarray) -> np.ndarray:
@@ -237,7 +236,7 @@ class DwaAgent:
 
     def __init__(self, limits: RobotLimits | None = None) -> None:
         self.limits = limits or RobotLimits()
-        self.planner = PaccetPlanner(self.limits)
+        self.planner = PaccetPlanner(self.limits, predict_people=False)
 
     def reset(self) -> None:
         """Nothing to forget."""
@@ -248,5 +247,5 @@ class DwaAgent:
         scan = np.asarray(observation["scan"], dtype=np.float64)
         scene = Scene(scan_points=scan_to_points(scan, SCAN_FOV, SCAN_RANGE), goal=goal_point(observation["goal"]))
         plan = self.planner.plan(scene, np.asarray(observation["velocity"], dtype=np.float64),
-                                 ("goal", "path", "obstacle"), weights=DWA_WEIGHTS, method="weighted_sum")
+                                 DWA_OBJECTIVES, weights=DWA_WEIGHTS, method="weighted_sum")
         return np.asarray(plan.action, dtype=np.float32), state

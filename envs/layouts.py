@@ -35,6 +35,9 @@ DOOR_WIDTH = 1.6
 PERSON_SHOULDER_HALF_WIDTH = 0.3
 #: Centre-to-centre clearance a robot needs beside a standing person at a join slot [m].
 SLOT_CLEARANCE = 0.81
+#: The robot starts this far along a corridor, so that an oncoming walker has room to pass it and
+#: walk on behind it (walkers stop 0.4 m before the corridor's end wall) [m].
+HALLWAY_START_X = 2.5
 
 
 def _rect(xmin: float, ymin: float, xmax: float, ymax: float) -> np.ndarray:
@@ -299,7 +302,8 @@ def build_hallway(p: HallwayLayout, rng: np.random.Generator, appearance: Appear
                                                               o[1] + width / 2)))
     b.corridors.append(Corridor(o + [0.0, 0.0], o + [length, 0.0], width))
     for _ in range(p.walkers.sample(rng)):
-        start = o + [min(1.0 + p.walker_start.sample(rng), length - 0.5), p.walker_lateral.sample(rng) * width / 2]
+        ahead = min(HALLWAY_START_X + p.walker_start.sample(rng), length - 0.5)
+        start = o + [ahead, p.walker_lateral.sample(rng) * width / 2]
         b.walker(start, np.array([o + [0.4, start[1] - o[1]]]), b.appearance and rng.uniform(0.8, 1.2))
     return b, {"length": length, "width": width}
 
@@ -311,7 +315,7 @@ def _hallway(scenario: Scenario, rng: np.random.Generator) -> Layout:
     half = width / 2 + WALL_THICKNESS
     b.wall([0, -half], [0, half], b.boxes[0].color, b.boxes[0].texture)
     b.wall([length, -half], [length, half], b.boxes[0].color, b.boxes[0].texture)
-    return b.build(np.array([0, -width, length, width]), np.array([1.0, 0.0, 0.0]),
+    return b.build(np.array([0, -width, length, width]), np.array([HALLWAY_START_X, 0.0, 0.0]),
                    np.array([[length - 1.0, 0.0]]), default_context=Context.HALLWAY)
 
 
@@ -562,7 +566,8 @@ def _building(scenario: Scenario, rng: np.random.Generator) -> Layout:
                                                                  np.array([x + 1.0, y_next])])
     waypoints += [np.array([x + 0.8, y_next]), goal]
     # The corridor joins the gallery's west door; close the gallery's west wall around the corridor.
-    return b.build(np.zeros(4), np.array([1.0, 0.0, 0.0]), np.array(waypoints), default_context=Context.OTHER)
+    return b.build(np.zeros(4), np.array([HALLWAY_START_X, 0.0, 0.0]), np.array(waypoints),
+                   default_context=Context.OTHER)
 
 
 BUILDERS: dict[str, Callable[[Scenario, np.random.Generator], Layout]] = {

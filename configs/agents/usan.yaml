@@ -10,9 +10,14 @@ contexts:
   queue: [personal_space, social_goal]
   vending_machine: [personal_space, activity_space]
   other: [personal_space]   # the paper's "sub-optimal traditional behaviour": goal, obstacles, personal space
-# PaCcET weights per context (default 1 for every objective not listed).
+# PaCcET weights: `default` for every context, then per context. With one trajectory picked per
+# cycle, PaCcET scores every Pareto-front point as a weighted mean of the weights (the front is mapped
+# onto the plane sum = 1), so the choice goes to the front point that gives up the lowest-weighted
+# objective: weights order the objectives by priority. Safety and social costs (0 when acceptable)
+# rank above reaching the goal, which ranks above following the straight path.
 weights:
-  hallway: {right_side: 1.0}
+  default: {obstacle: 1.0, activity_space: 0.9, right_side: 0.9, o_space: 0.9, social_goal: 0.6, goal: 0.5,
+            personal_space: 0.4, path: 0.3}
 thresholds:
   visual_confidence: 0.55    # below: the visual context falls back to "other"
   formation_confidence: 0.7  # SVM confidence needed to add a group context

@@ -1,0 +1,93 @@
+import numpy as np
+import pytest
+
+from usan_gym.agents.social_goals import group_circle, group_join_pose, queue_axis, queue_join_point
+from usan_gym.geometry import wrap_angle
+
+
+def _ring(center, radius, angles_deg):
+    a = np.deg2rad(np.asarray(angles_deg, dtype=float))
+    return np.asarray(center, float) + radius * np.stack([np.cos(a), np.sin(a)], axis=1)
+
+
+@pytest.mark.parametrize("rotation_deg", [0.0, 37.0, -120.0])
+def test_group_join_pose_largest_gap(rotation_deg):
+    # members at 0, 90, 180 deg on a circle around c0: their mean is c0 + (0, R/3) (rotated), seen from
+    # which the gaps are 108.4, 108.4 and 143.1 deg; the largest is bisected at 270 deg (+ rotation)
+    c0, radius = np.array([3.0, -1.0]), 1.2
+    members = _ring(c0, radius, np.array([0.0, 90.0, 180.0]) + rotation_deg)
+    x, y, yaw = group_join_pose(members)
+    rot = np.deg2rad(rotation_deg)
+    center = members.mean(axis=0)
+    np.testing.assert_allclose(center, c0 + radius / 3 * np.array([-np.sin(rot), np.cos(rot)]), atol=1e-12)
+    r_mean = radius * (2 * np.sqrt(10) / 3 + 2 / 3) / 3
+    b = np.deg2rad(270.0) + rot
+    np.testing.assert_allclose([x, y], center + r_mean * np.array([np.cos(b), np.sin(b)]), atol=1e-9)
+    assert abs(wrap_angle(yaw - np.arctan2(center[1] - y, center[0] - x))) < 1e-9  # faces the centre
+
+
+def test_group_join_pose_with_noise():
+    rng = np.random.default_rng(0)
+    members = _ring([2.0, 2.0], 1.0, [10.0, 100.0, 150.0, 200.0]) + rng.normal(0, 0.03, (4, 2))
+    x, y, yaw = group_join_pose(members)
+    c, r = group_circle(members)
+    assert np.hypot(x - c[0], y - c[1]) == pytest.approx(r)
+    assert abs(wrap_angle(yaw - np.arctan2(c[1] - y, c[0] - x))) < 1e-9
+    # the slot bisects the gap between the members at ~200 and ~10 deg (the largest, ~170 deg)
+    ang = lambda p: np.arctan2(p[1] - c[1], p[0] - c[0])  # noqa: E731
+    slot = ang((x, y))
+    left, right = wrap_angle(ang(members[0]) - slot), wrap_angle(slot - ang(members[3]))
+    assert left == pytest.approx(right, abs=1e-9)
+    a = np.sort([ang(m) for m in members])
+    gaps = np.diff(np.append(a, a[0] + 2 * np.pi))
+    assert 2 * left == pytest.approx(gaps.max()) and gaps.max() > np.sort(gaps)[-2] + 0.5
+
+
+def test_group_join_pose_tie_goes_to_robot_side():
+    members = np.array([[2.0, 1.0], [2.0, -1.0]])  # two members: both gaps 180 deg
+    x, y, _ = group_join_pose(members)
+    np.testing.assert_allclose([x, y], [1.0, 0.0], atol=1e-9)  # the slot nearest the robot (origin)
+    x, y, _ = group_join_pose(members, robot_position=np.array([5.0, 0.0]))
+    np.testing.assert_allclose([x, y], [3.0, 0.0], atol=1e-9)
+
+
+def test_group_join_pose_bad_input():
+    with pytest.raises(ValueError):
+        group_join_pose(np.array([[1.0, 1.0]]))
+    with pytest.raises(ValueError):
+        group_join_pose(np.array([[1.0, np.nan], [0.0, 0.0]]))
+    with pytest.raises(ValueError):
+        group_join_pose(np.ones((3, 2)))
+
+
+@pytest.mark.parametrize("angle_deg", [0.0, 30.0, 135.0, -80.0])
+def test_queue_join_point_with_service_point(angle_deg):
+    rng = np.random.default_rng(1)
+    u = np.array([np.cos(np.deg2rad(angle_deg)), np.sin(np.deg2rad(angle_deg))])
+    service = np.array([4.0, 2.0])
+    spacing = 0.9
+    members = service + np.outer(0.8 + spacing * np.arange(4), u)  # head 0.8 m from the machine
+    perm = rng.permutation(4)
+    x, y, yaw = queue_join_point(members[perm] + rng.normal(0, 0.01, (4, 2)), service)
+    expected = members[-1] + spacing * u
+    assert np.hypot(x - expected[0], y - expected[1]) < 0.06
+    assert abs(wrap_angle(yaw - np.arctan2(-u[1], -u[0]))) < 0.05  # facing the head
+
+
+def test_queue_join_point_without_service_point_joins_the_near_end():
+    members = np.array([[3.0, 0.0], [4.0, 0.0], [5.0, 0.0]])
+    x, y, yaw = queue_join_point(members)  # robot at the origin: the tail is the near end
+    np.testing.assert_allclose([x, y, yaw], [2.0, 0.0, 0.0], atol=1e-9)
+    x, y, yaw = queue_join_point(members, service_point=np.array([2.0, 0.0]))
+    np.testing.assert_allclose([x, y], [6.0, 0.0], atol=1e-9)
+    assert abs(wrap_angle(yaw - np.pi)) < 1e-9
+
+
+def test_queue_axis_and_min_spacing():
+    members = np.array([[0.0, 0.0], [0.1, 0.1], [0.2, 0.2]])
+    a = queue_axis(members)
+    assert abs(abs(a @ np.array([1.0, 1.0]) / np.sqrt(2)) - 1.0) < 1e-9
+    x, y, _ = queue_join_point(members, service_point=np.array([-1.0, -1.0]), min_spacing=0.5)
+    np.testing.assert_allclose([x, y], [0.2 + 0.5 / np.sqrt(2), 0.2 + 0.5 / np.sqrt(2)], atol=1e-9)
+    with pytest.raises(ValueError):
+        queue_join_point(np.zeros((3, 2)))
