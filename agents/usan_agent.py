@@ -20,11 +20,11 @@ from typing import Any
 
 import numpy as np
 
-from usan_gym.geometry import wrap_angle
+from usan_gym.geometry import frame_to_world, world_to_frame, wrap_angle
 from usan_gym.types import VISUAL_CONTEXTS, Context, RobotLimits
 
 from .formation import FormationClassifier, group_people
-from .localization import ObjectTracker
+from .localization import ObjectTracker, integrate_odometry
 from .planner import DWA_OBJECTIVES, DWA_WEIGHTS, PaccetPlanner, PlanRecord
 from .scene import Group, Scene, estimate_corridor, scan_to_points
 from .selector import ObjectiveSelector, SelectorConfig, load_selector_config
@@ -39,6 +39,49 @@ ATTENDING_DISTANCE = 3.2
 #: Final approach to a social goal: within this distance, stop and turn to the goal heading [m].
 ARRIVAL_RADIUS = 0.3
 ARRIVAL_TURN_GAIN = 2.0
+#: A social goal is approached through a staging point this far out along its facing direction (from
+#: outside the group's circle, from behind the queue), as a person would; reached within STAGE_RADIUS [m].
+STAGE_DISTANCE, STAGE_RADIUS = 1.0, 0.45
+
+
+class SocialGoalFilter:
+    """Holds a social goal steady in the odometry frame against tracker flicker.
+
+    A group seen partly (a missed member, an occlusion) gives a goal that jumps. New estimates within
+    ``JUMP`` of the held goal are blended in (exponential average, rate ``ALPHA``); a jump is accepted
+    only after ``CONFIRM`` consecutive estimates agree on it. Without an estimate the goal is held.
+    """
+
+    ALPHA, JUMP, CONFIRM = 0.3, 0.8, 5
+
+    def __init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the goal (a new episode)."""
+        self.goal: np.ndarray | None = None  # (x, y, yaw) in the odometry frame
+        self._pending: np.ndarray | None = None
+        self._count = 0
+
+    def update(self, estimate: np.ndarray | None, odom: np.ndarray) -> np.ndarray | None:
+        """Blend ``estimate`` (robot frame, or None) in; return the held goal in the robot frame."""
+        if estimate is not None:
+            new = np.array([*frame_to_world(estimate[:2], odom), float(wrap_angle(estimate[2] + odom[2]))])
+            if self.goal is None:
+                self.goal = new
+            elif np.linalg.norm(new[:2] - self.goal[:2]) < self.JUMP:
+                self._pending, self._count = None, 0
+                self.goal[:2] += self.ALPHA * (new[:2] - self.goal[:2])
+                self.goal[2] = float(wrap_angle(self.goal[2] + self.ALPHA * wrap_angle(new[2] - self.goal[2])))
+            else:
+                same = self._pending is not None and np.linalg.norm(new[:2] - self._pending[:2]) < self.JUMP / 2
+                self._pending, self._count = new, (self._count + 1 if same else 1)
+                if self._count >= self.CONFIRM:
+                    self.goal, self._pending, self._count = new, None, 0
+        if self.goal is None:
+            return None
+        local = world_to_frame(self.goal[:2], odom)
+        return np.array([local[0], local[1], float(wrap_angle(self.goal[2] - odom[2]))])
 
 
 def goal_point(goal_obs: np.ndarray) -> np.ndarray:
@@ -90,7 +133,8 @@ class UsanAgent:
         self.context_source = context_source
         self.method = method
         self.selector = ObjectiveSelector(self.config, all_objectives=all_objectives)
-        self.planner = PaccetPlanner(self.limits)
+        # No reversing: the laser does not see behind the robot.
+        self.planner = PaccetPlanner(self.limits, allow_reverse=False)
         if context_classifier is None and context_source == "perceived":
             from .context_cnn import ContextClassifier
 
@@ -116,6 +160,9 @@ class UsanAgent:
         self._visual = (Context.OTHER, 0.0, np.full(4, 0.25))
         self._last: dict[str, Any] = {}
         self._info = {}
+        self._staged = False
+        self._odom = np.zeros(3)
+        self._social = SocialGoalFilter()
 
     def observe_info(self, info: Mapping[str, Any]) -> None:
         """Ground-truth labels for the oracle ablation (ignored by the perceived agent)."""
@@ -153,16 +200,14 @@ class UsanAgent:
     def _activity_zones(self, obs: Mapping[str, np.ndarray], people: np.ndarray) -> list[np.ndarray]:
         if "detections" not in obs or "scan" not in obs:
             return []
-        self.objects.update_from_observation(obs)
-        zones = []
-        for obj in self.objects.objects_in_robot_frame():
-            if len(people) == 0:
-                break
-            d = np.linalg.norm(people - obj.position, axis=1)
-            k = int(np.argmin(d))
-            if d[k] <= ATTENDING_DISTANCE:
-                zones.append(activity_zone(obj.position, people[k]))
-        return zones
+        objects = self.objects.update_from_observation(obs)
+        if not objects or len(people) == 0:
+            return []
+        points = np.array([obj.point for obj in objects])
+        d = np.linalg.norm(points[:, None, :] - people[None, :, :], axis=2)  # (objects, people)
+        nearest = np.argmin(d, axis=1)
+        attended = d[np.arange(len(points)), nearest] <= ATTENDING_DISTANCE
+        return [activity_zone(points[i], people[nearest[i]]) for i in np.flatnonzero(attended)]
 
     # ------------------------------------------------------------------ decision
     def _scene(self, obs: Mapping[str, np.ndarray], group_ctx: Context | None, members: np.ndarray | None,
@@ -183,13 +228,25 @@ class UsanAgent:
             near_head = np.min(np.linalg.norm(members - goal, axis=1))
             if near_head <= th.join_goal_distance:
                 social = np.asarray(queue_join_point(members, goal), dtype=np.float64)
+        social = self._social.update(social, self._odom)
+        target = None if social is None else self._staged_target(social)
         scene = Scene(
-            scan_points=points, goal=social[:2] if social is not None else goal,
-            people_positions=people, people_velocities=velocities, social_goal=social,
+            scan_points=points, goal=target[:2] if target is not None else goal,
+            people_positions=people, people_velocities=velocities, social_goal=target,
             activity_zones=self._activity_zones(obs, people),
             corridor=estimate_corridor(points, goal) if hallway else None, groups=groups,
         )
         return scene, social
+
+    def _staged_target(self, social: np.ndarray) -> np.ndarray:
+        """The staging point in front of the social goal until reached, then the social goal itself."""
+        facing = np.array([np.cos(social[2]), np.sin(social[2])])
+        stage = social[:2] - STAGE_DISTANCE * facing
+        if not self._staged and (np.linalg.norm(stage) < STAGE_RADIUS or np.linalg.norm(social[:2]) < STAGE_DISTANCE):
+            self._staged = True
+        if self._staged:
+            return social
+        return np.array([stage[0], stage[1], social[2]])
 
     def predict(self, observation: Mapping[str, np.ndarray], state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
@@ -199,13 +256,15 @@ class UsanAgent:
         for key in ("scan", "goal", "velocity"):
             if key not in observation:
                 raise ValueError(f"UsanAgent needs the '{key}' observation (got {sorted(observation)})")
+        velocity = np.asarray(observation["velocity"], dtype=np.float64)
+        if self._step > 0:  # the velocity observed now is what moved the robot since the last decision
+            self._odom = integrate_odometry(self._odom, float(velocity[0]), float(velocity[1]), self.limits.dt)
         visual, confidence, probs = self._visual_context(observation)
         people, _ = tracked_people(observation)
         group_ctx, members, group_conf = self._group_context(people)
         hallway = confidence >= self.config.thresholds.visual_confidence and visual is Context.HALLWAY
         scene, social = self._scene(observation, group_ctx, members, hallway)
         selection = self.selector.select(visual, confidence, group_ctx, has_social_goal=social is not None)
-        velocity = np.asarray(observation["velocity"], dtype=np.float64)
         action, plan = self._act(scene, velocity, selection.objectives, selection.weights, social)
         self._last = {
             "objectives": list(selection.objectives), "visual": selection.visual_context.value,
@@ -236,7 +295,7 @@ class DwaAgent:
 
     def __init__(self, limits: RobotLimits | None = None) -> None:
         self.limits = limits or RobotLimits()
-        self.planner = PaccetPlanner(self.limits, predict_people=False)
+        self.planner = PaccetPlanner(self.limits, predict_people=False, allow_reverse=False)
 
     def reset(self) -> None:
         """Nothing to forget."""

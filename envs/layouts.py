@@ -14,7 +14,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from usan_gym.geometry import box_corners, segments_intersect
+from usan_gym.geometry import box_corners, point_segment_distance, segments_intersect
 from usan_gym.scenario import (
     PALETTES,
     AppearanceConfig,
@@ -38,6 +38,8 @@ SLOT_CLEARANCE = 0.81
 #: The robot starts this far along a corridor, so that an oncoming walker has room to pass it and
 #: walk on behind it (walkers stop 0.4 m before the corridor's end wall) [m].
 HALLWAY_START_X = 2.5
+#: Free band either side of a room's straight start-goal route [m].
+LINE_CLEARANCE = 1.2
 
 
 def _rect(xmin: float, ymin: float, xmax: float, ymax: float) -> np.ndarray:
@@ -214,12 +216,13 @@ class _Builder:
 
 
 def o_formation(builder: _Builder, center: np.ndarray, members: int, radius: float, opening_deg: float,
-                opening_direction: float) -> Group:
+                opening_direction: float, region_margin: float = 2.5) -> Group:
     """Place an O-formation and return its :class:`Group` (also appended to the builder).
 
     Members stand on a circle of ``radius`` facing its centre, evenly spaced outside an opening whose
     bisector points along ``opening_direction`` [rad]. The opening is widened where needed so that it is
-    the largest gap and a robot fits into the slot (``SLOT_CLEARANCE`` to each neighbour).
+    the largest gap and a robot fits into the slot (``SLOT_CLEARANCE`` to each neighbour). The
+    ``o_formation`` region reaches ``region_margin`` beyond the members' circle.
     """
     min_fit = np.degrees(4.0 * np.arcsin(min(1.0, SLOT_CLEARANCE / (2.0 * radius))))
     opening = np.radians(max(opening_deg, 1.3 * 360.0 / members, min_fit))
@@ -235,7 +238,7 @@ def o_formation(builder: _Builder, center: np.ndarray, members: int, radius: flo
                                                                              opening_direction + np.pi]))
     group.social_goal[2] = float(np.arctan2(np.sin(group.social_goal[2]), np.cos(group.social_goal[2])))
     builder.groups.append(group)
-    builder.regions.append(Region("group", Context.O_FORMATION, _circle(center, radius + 2.5)))
+    builder.regions.append(Region("group", Context.O_FORMATION, _circle(center, radius + region_margin)))
     return group
 
 
@@ -244,8 +247,12 @@ def _circle(center: np.ndarray, radius: float, n: int = 24) -> np.ndarray:
     return np.asarray(center) + radius * np.stack([np.cos(a), np.sin(a)], axis=1)
 
 
-def queue_at_machine(builder: _Builder, machine: int, members: int, spacing: float, tilt: float) -> Queue:
-    """A straight queue starting in front of a machine, leaning by ``tilt`` [rad] from the machine's normal."""
+def queue_at_machine(builder: _Builder, machine: int, members: int, spacing: float, tilt: float,
+                     region_margin: float = 1.8) -> Queue:
+    """A straight queue in front of a machine, leaning by ``tilt`` [rad] from the machine's normal.
+
+    The ``queue`` region reaches ``region_margin`` [m] either side of the line and beyond its ends.
+    """
     b = builder.boxes[machine]
     facing = b.yaw - np.pi / 2
     normal = np.array([np.cos(facing), np.sin(facing)])
@@ -260,8 +267,8 @@ def queue_at_machine(builder: _Builder, machine: int, members: int, spacing: flo
                                   queue_index=k))
     queue = Queue(members=idx, service_point=service, axis=axis, spacing=float(spacing), machine=machine)
     builder.queues.append(queue)
-    line = np.array([service - 0.5 * axis, service + (members + 0.5) * spacing * axis])
-    perp = np.array([-axis[1], axis[0]]) * 1.8
+    line = np.array([service - 0.5 * axis, service + (members * spacing + region_margin) * axis])
+    perp = np.array([-axis[1], axis[0]]) * region_margin
     builder.regions.append(Region("queue", Context.QUEUE, np.array(
         [line[0] - perp, line[1] - perp, line[1] + perp, line[0] + perp])))
     return queue
@@ -388,15 +395,20 @@ def _group(scenario: Scenario, rng: np.random.Generator) -> Layout:
     room_context = Context(p.room_context)
     b.room(0, -width / 2, length, width / 2, room_context, "lobby")
     center = np.array([length * 0.62, rng.uniform(-0.6, 0.6)])
-    robot_angle = rng.uniform(-np.pi, np.pi)
     distance = p.robot_distance.sample(rng)
-    robot_xy = center + distance * np.array([np.cos(robot_angle), np.sin(robot_angle)])
     margin = 0.8
-    robot_xy = np.clip(robot_xy, [margin, -width / 2 + margin], [length - margin, width / 2 - margin])
+    lo, hi = np.array([margin, -width / 2 + margin]), np.array([length - margin, width / 2 - margin])
+    # Directions from the centre whose start point lies in the room (drawn at once; the first one kept).
+    angles = rng.uniform(-np.pi, np.pi, 32)
+    candidates = center + distance * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    inside = np.all((candidates >= lo) & (candidates <= hi), axis=1)
+    robot_xy = candidates[int(np.argmax(inside))] if inside.any() else np.clip(candidates[0], lo, hi)
     to_robot = float(np.arctan2(*(robot_xy - center)[::-1]))
     side = 1.0 if rng.random() < 0.5 else -1.0
     opening_direction = to_robot + side * rng.uniform(np.radians(45), np.radians(120))
-    o_formation(b, center, p.members.sample(rng), p.radius.sample(rng), p.opening.sample(rng), opening_direction)
+    # The join task is the whole episode: the group's region covers the room.
+    o_formation(b, center, p.members.sample(rng), p.radius.sample(rng), p.opening.sample(rng), opening_direction,
+                region_margin=max(length, width))
     _furnish_walls(b, 2, length, width, keep_clear=robot_xy)
     yaw = float(np.arctan2(*(center - robot_xy)[::-1]))
     return b.build(np.zeros(4), np.array([robot_xy[0], robot_xy[1], yaw]), center[None], task="join_group",
@@ -423,7 +435,7 @@ def _queue(scenario: Scenario, rng: np.random.Generator) -> Layout:
     for k in range(p.machines.sample(rng) - 1):
         b.vending_machine(x_machine - 1.1 * (k + 1), width / 2, -np.pi / 2)
     tilt = rng.uniform(np.radians(25), np.radians(50))
-    queue = queue_at_machine(b, machine, members, spacing, tilt)
+    queue = queue_at_machine(b, machine, members, spacing, tilt, region_margin=max(length, width))
     positions = np.array([pp.position for pp in b.people])
     # The goal the robot is told about is the machine front the queue faces; the robot starts on the
     # open side of the line, far enough along it that the straight path to the machine cuts the queue.
@@ -460,10 +472,12 @@ _FURNITURE: dict[str, list[tuple[str, tuple[float, float, float]]]] = {
 
 
 def furnish_home(b: _Builder, room: str, count: int, xmin: float, ymin: float, xmax: float, ymax: float,
-                 keep_clear: list[np.ndarray]) -> None:
+                 keep_clear: list[np.ndarray], keep_line: np.ndarray | None = None) -> None:
     """Place ``count`` pieces of a room type along the walls and in the room.
 
-    A band around each ``keep_clear`` point (start, goal, doors) stays free.
+    A band around each ``keep_clear`` point (start, goal, doors) stays free, and so does a corridor of
+    ``LINE_CLEARANCE`` around the segment ``keep_line`` (2, 2) when given: the agents have no global
+    planner (no map), so a piece of furniture across the straight route would be a dead end.
     """
     catalogue = _FURNITURE[room]
     placed: list[np.ndarray] = []
@@ -490,6 +504,8 @@ def furnish_home(b: _Builder, room: str, count: int, xmin: float, ymin: float, x
         corners = box_corners(c, np.array(size[:2]), yaw)
         if any(np.min(np.linalg.norm(corners - q, axis=1)) < 1.3 or np.linalg.norm(c - q) < 1.5 for q in keep_clear):
             continue
+        if keep_line is not None and point_segment_distance(corners, keep_line[None]).min() < LINE_CLEARANCE:
+            continue
         if any(np.linalg.norm(c - q) < 1.6 for q in placed):
             continue
         placed.append(c)
@@ -504,7 +520,8 @@ def _home(scenario: Scenario, rng: np.random.Generator) -> Layout:
     b.room(0, -width / 2, length, width / 2, Context.OTHER, room)
     start = np.array([0.8, rng.uniform(-width / 4, width / 4)])
     goal = np.array([length - 0.8, rng.uniform(-width / 4, width / 4)])
-    furnish_home(b, room, p.furniture.sample(rng), 0, -width / 2, length, width / 2, [start, goal])
+    furnish_home(b, room, p.furniture.sample(rng), 0, -width / 2, length, width / 2, [start, goal],
+                 keep_line=np.array([start, goal]))
     _add_walkers(b, p.walkers.sample(rng), (1.5, -width / 2 + 1.0, length - 1.5, width / 2 - 1.0))
     return b.build(np.zeros(4), np.array([start[0], start[1], 0.0]), goal[None], default_context=Context.OTHER)
 
@@ -563,7 +580,8 @@ def _building(scenario: Scenario, rng: np.random.Generator) -> Layout:
     b.room(x, -rw / 2, x + kl, rw / 2, Context.OTHER, "kitchen", skip=("west",))
     goal = np.array([x + kl - 1.0, rng.uniform(-1.0, 1.0)])
     furnish_home(b, "kitchen", 4, x, -rw / 2, x + kl, rw / 2, [np.array([x, y_next]), goal,
-                                                                 np.array([x + 1.0, y_next])])
+                                                                 np.array([x + 1.0, y_next])],
+                 keep_line=np.array([[x + 0.8, y_next], goal]))
     waypoints += [np.array([x + 0.8, y_next]), goal]
     # The corridor joins the gallery's west door; close the gallery's west wall around the corridor.
     return b.build(np.zeros(4), np.array([HALLWAY_START_X, 0.0, 0.0]), np.array(waypoints),

@@ -13,10 +13,11 @@ contexts:
 # PaCcET weights: `default` for every context, then per context. With one trajectory picked per
 # cycle, PaCcET scores every Pareto-front point as a weighted mean of the weights (the front is mapped
 # onto the plane sum = 1), so the choice goes to the front point that gives up the lowest-weighted
-# objective: weights order the objectives by priority. Safety and social costs (0 when acceptable)
-# rank above reaching the goal, which ranks above following the straight path.
+# objective: weights order the objectives by priority. The social costs (0 when acceptable) rank
+# above reaching the goal; clearance (collisions are excluded outright), personal space and the
+# straight path come after it, or the robot would never approach a group to join it.
 weights:
-  default: {obstacle: 1.0, activity_space: 0.9, right_side: 0.9, o_space: 0.9, social_goal: 0.6, goal: 0.5,
+  default: {activity_space: 0.9, right_side: 0.9, o_space: 0.9, social_goal: 0.6, goal: 0.5, obstacle: 0.45,
             personal_space: 0.4, path: 0.3}
 thresholds:
   visual_confidence: 0.55    # below: the visual context falls back to "other"
