@@ -394,16 +394,19 @@ def right_side_cost(rollout: Rollout, scene: Scene, params: ObjectiveParams) -> 
 
     With corridor direction ``phi``, left normal ``n = (-sin phi, cos phi)``, robot offset ``o`` and width
     ``w``, a point's lateral position is ``l(x) = o + x . n`` (positive left of the centre line) and
-    ``c = max(0, l(x_T) + w / 4)``. Scoring the end pose (not the mean over the horizon) makes every
-    trajectory that gets to the right half by the end of the horizon equally good (cost 0), so that the
-    goal decides among them instead of the planner reversing to the right as fast as it can.
+    ``c = max(0, l(x_T) + s)`` with the target shift ``s = (w / 4) clip((|g| - 0.5) / 2.5, 0, 1)``: the
+    middle of the right half, easing to the centre line within 3 m of the goal ``g`` (a goal on the
+    centre line must stay reachable). Scoring the end pose (not the mean over the horizon) makes every
+    trajectory that gets there by the end of the horizon equally good (cost 0), so that the goal decides
+    among them instead of the planner turning to the right as hard as it can.
     """
     if scene.corridor is None:
         return _zeros(rollout)
     offset, phi, width = scene.corridor
     end = rollout.end
     lateral = offset - np.sin(phi) * end[:, 0] + np.cos(phi) * end[:, 1]
-    return np.maximum(0.0, lateral + 0.25 * width)
+    shift = 0.25 * width * float(np.clip((np.linalg.norm(scene.goal) - 0.5) / 2.5, 0.0, 1.0))
+    return np.maximum(0.0, lateral + shift)
 
 
 def o_space_cost(rollout: Rollout, scene: Scene, params: ObjectiveParams) -> np.ndarray:

@@ -20,7 +20,14 @@ from typing import Any
 
 import numpy as np
 
-from usan_gym.geometry import frame_to_world, world_to_frame, wrap_angle
+from usan_gym.geometry import (
+    closest_point_on_segments,
+    frame_to_world,
+    points_in_polygon,
+    segments_intersect,
+    world_to_frame,
+    wrap_angle,
+)
 from usan_gym.types import VISUAL_CONTEXTS, Context, RobotLimits
 
 from .formation import FormationClassifier, group_people
@@ -28,7 +35,7 @@ from .localization import ObjectTracker, integrate_odometry
 from .planner import DWA_OBJECTIVES, DWA_WEIGHTS, PaccetPlanner, PlanRecord
 from .scene import Group, Scene, estimate_corridor, scan_to_points
 from .selector import ObjectiveSelector, SelectorConfig, load_selector_config
-from .social_goals import group_join_pose, queue_join_point
+from .social_goals import group_join_pose, queue_axis, queue_join_point
 
 SCAN_FOV = np.radians(270.0)
 SCAN_RANGE = 10.0
@@ -42,6 +49,57 @@ ARRIVAL_TURN_GAIN = 2.0
 #: A social goal is approached through a staging point this far out along its facing direction (from
 #: outside the group's circle, from behind the queue), as a person would; reached within STAGE_RADIUS [m].
 STAGE_DISTANCE, STAGE_RADIUS = 1.0, 0.45
+#: Detours pass this far beyond a person / a group's circle / a queue's end [m]; route samples.
+DETOUR_CLEARANCE, DETOUR_SAMPLES = 1.2, 50
+
+
+def _segment_hits_polygon(goal: np.ndarray, polygon: np.ndarray) -> bool:
+    """Whether the straight route origin -> goal enters ``polygon`` (robot frame)."""
+    line = np.linspace(np.zeros(2), goal, DETOUR_SAMPLES)
+    return bool(points_in_polygon(line, polygon).any())
+
+
+def _clearance(point: np.ndarray, scan_points: np.ndarray) -> float:
+    return float(np.min(np.linalg.norm(scan_points - point, axis=1))) if len(scan_points) else np.inf
+
+
+def detour(goal: np.ndarray, zones: list[tuple[np.ndarray, np.ndarray, np.ndarray]], groups: list[Group],
+           queue: np.ndarray | None, scan_points: np.ndarray) -> np.ndarray:
+    """The point to head for: the goal, or a detour round what the straight route would cut through.
+
+    The local planner sees 1.7 s ahead; a social cost it meets that late can only be crossed. Like the
+    global planner over a social costmap in the paper's ROS stack, the route is checked first, all in the
+    robot frame: through an activity zone -> behind its person (``DETOUR_CLEARANCE`` past the person, away
+    from the object); through an O-space -> round the group's circle on the near side; across a queue
+    (the polyline of its members) -> round the end with more free space. The first conflict is taken.
+
+    Args:
+        goal: (2,) goal [m].
+        zones: (polygon, object point, person point) per activity zone.
+        groups: O-spaces.
+        queue: (n, 2) members of a sensed queue that is not being joined, or None.
+        scan_points: (M, 2) laser points, to prefer the open end of a queue.
+    """
+    for polygon, obj, person in zones:
+        if _segment_hits_polygon(goal, polygon):
+            away = person - obj
+            return person + DETOUR_CLEARANCE * away / max(float(np.linalg.norm(away)), 1e-9)
+    for group in groups:
+        closest, dist = closest_point_on_segments(group.center[None], np.array([[np.zeros(2), goal]]))
+        if dist[0] < group.radius + DETOUR_CLEARANCE / 2:
+            side = closest[0] - group.center
+            if np.linalg.norm(side) < 1e-6:
+                side = np.array([-goal[1], goal[0]])
+            return group.center + (group.radius + DETOUR_CLEARANCE) * side / np.linalg.norm(side)
+    if queue is not None and len(queue) >= 2:
+        order = np.argsort(queue @ queue_axis(queue))
+        line = queue[order]
+        crossing = segments_intersect(np.zeros(2), goal, line[:-1], line[1:])
+        if np.any(crossing):
+            axis = (line[-1] - line[0]) / max(float(np.linalg.norm(line[-1] - line[0])), 1e-9)
+            ends = np.array([line[0] - DETOUR_CLEARANCE * axis, line[-1] + DETOUR_CLEARANCE * axis])
+            return ends[int(np.argmax([_clearance(e, scan_points) for e in ends]))]
+    return goal
 
 
 class SocialGoalFilter:
@@ -197,7 +255,9 @@ class UsanAgent:
             return None, members, confidence
         return Context(label), members, confidence
 
-    def _activity_zones(self, obs: Mapping[str, np.ndarray], people: np.ndarray) -> list[np.ndarray]:
+    def _activity_zones(self, obs: Mapping[str, np.ndarray], people: np.ndarray
+                        ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """(zone polygon, object point, person point) for every tracked object someone attends to."""
         if "detections" not in obs or "scan" not in obs:
             return []
         objects = self.objects.update_from_observation(obs)
@@ -207,7 +267,8 @@ class UsanAgent:
         d = np.linalg.norm(points[:, None, :] - people[None, :, :], axis=2)  # (objects, people)
         nearest = np.argmin(d, axis=1)
         attended = d[np.arange(len(points)), nearest] <= ATTENDING_DISTANCE
-        return [activity_zone(points[i], people[nearest[i]]) for i in np.flatnonzero(attended)]
+        return [(activity_zone(points[i], people[nearest[i]]), points[i], people[nearest[i]])
+                for i in np.flatnonzero(attended)]
 
     # ------------------------------------------------------------------ decision
     def _scene(self, obs: Mapping[str, np.ndarray], group_ctx: Context | None, members: np.ndarray | None,
@@ -230,10 +291,13 @@ class UsanAgent:
                 social = np.asarray(queue_join_point(members, goal), dtype=np.float64)
         social = self._social.update(social, self._odom)
         target = None if social is None else self._staged_target(social)
+        zones = self._activity_zones(obs, people)
+        queue = members if group_ctx is Context.QUEUE and social is None else None
+        route = goal if target is not None else detour(goal, zones, groups, queue, points)
         scene = Scene(
-            scan_points=points, goal=target[:2] if target is not None else goal,
+            scan_points=points, goal=target[:2] if target is not None else route,
             people_positions=people, people_velocities=velocities, social_goal=target,
-            activity_zones=self._activity_zones(obs, people),
+            activity_zones=[z for z, _, _ in zones],
             corridor=estimate_corridor(points, goal) if hallway else None, groups=groups,
         )
         return scene, social
