@@ -1,0 +1,34 @@
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+from usan_gym.evaluate import Job, evaluate, run_local
+
+
+def test_evaluate_one_short_episode_writes_its_files(tmp_path: Path) -> None:
+    result = evaluate(["usan/Hallway-v0", "usan/JoinGroup-v0"], ["dwa", "random"], episodes=1, seed=5,
+                      out=tmp_path, workers=1, show_progress=False, trace_env="usan/JoinGroup-v0")
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert {(r["env"], r["agent"]) for r in summary["rows"]} == {
+        ("usan/Hallway-v0", "dwa"), ("usan/Hallway-v0", "random"),
+        ("usan/JoinGroup-v0", "dwa"), ("usan/JoinGroup-v0", "random")}
+    for row in summary["rows"]:
+        assert row["episodes"] == 1 and 0.0 <= row["success_rate"] <= 1.0
+        assert "path_length" in row["metrics"]
+    rows = list(csv.DictReader((tmp_path / "episodes.csv").open()))
+    assert len(rows) == 4 and {r["seed"] for r in rows} == {"5"}
+    hallway = [r for r in rows if r["env"] == "usan/Hallway-v0"][0]
+    assert hallway["right_side_ratio"] != "" and hallway["join_slot_error"] == ""  # absent where it does not apply
+    assert (tmp_path / "trajectories_Hallway-v0.png").stat().st_size > 1000
+    assert (tmp_path / "table.md").read_text().startswith("| env | agent |")
+    assert result.summary["config"]["seed"] == 5
+
+
+def test_results_do_not_depend_on_the_number_of_workers() -> None:
+    jobs = [Job("usan/Hallway-v0", "random", s) for s in (1, 2)]
+    one = run_local(jobs, workers=1)
+    two = run_local(jobs, workers=2)
+    assert [r.metrics for r in one] == [r.metrics for r in two]
+    assert [r.outcome for r in one] == [r.outcome for r in two]
