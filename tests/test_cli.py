@@ -38,3 +38,12 @@ def test_bench_env_json_keys(capsys: pytest.CaptureFixture[str]) -> None:
         assert result[key] > 0
     assert result["full_over_bare"] == pytest.approx(result["bare_sensor_per_s"] / result["steps_per_s_full"])
     assert result["steps_per_s_no_image"] > result["steps_per_s_full"]
+
+
+def test_bench_planner_keys() -> None:
+    from usan_gym.bench import bench_planner
+
+    result = bench_planner(repeats=3)
+    assert result["planner_samples"] == 400 and len(result["planner_objectives"]) == 8
+    assert result["planner_ms_median"] > 0 and result["agent_step_over_env_step"] > 0
+    assert result["agent_step_over_env_step"] == pytest.approx(result["agent_step_ms_median"] / result["env_step_ms_median"])

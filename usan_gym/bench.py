@@ -76,3 +76,82 @@ def bench_env(env_ids: Sequence[str], seconds: float = 3.0) -> dict[str, object]
         }
     first = per_env[env_ids[0]]
     return {**first, "env": env_ids[0], "per_env": per_env, "pinned_core": core, "seconds_per_measure": seconds}
+
+
+def _median_ms(fn: Callable[[], object], repeats: int) -> float:
+    fn()
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        times.append(1000.0 * (time.perf_counter() - t))
+    return float(np.median(times))
+
+
+def bench_planner(repeats: int = 100, env_id: str = "usan/JoinQueue-v0") -> dict[str, object]:
+    """``bench planner``: one PaCcET decision with 400 samples and every objective, and the whole
+    UsanAgent step against one full-observation env step, measured side by side on a real scene.
+    """
+    from usan_gym.agents.objectives import OBJECTIVES
+    from usan_gym.agents.planner import PaccetPlanner
+    from usan_gym.agents.scene import Group, Scene, scan_to_points
+    from usan_gym.agents.usan_agent import UsanAgent, goal_point, tracked_people
+    from usan_gym.runner import make_agent
+
+    core = pin_to_one_core()
+    env = gym.make(env_id)
+    obs, info = env.reset(seed=0)
+    limits = env.unwrapped.limits
+    people, velocities = tracked_people(obs)
+    rng = np.random.default_rng(0)
+    extra = rng.uniform([1.0, -3.0], [6.0, 3.0], (max(0, 10 - len(people)), 2))  # 10 people in all
+    people = np.vstack([people, extra])[:10]
+    velocities = np.vstack([velocities, rng.normal(0.0, 0.5, (len(extra), 2))])[:10]
+    scene = Scene(scan_points=scan_to_points(obs["scan"]), goal=goal_point(obs["goal"]), people_positions=people,
+                  people_velocities=velocities, social_goal=np.array([2.0, 0.5, 0.3]),
+                  activity_zones=[np.array([[2.0, 1.0], [3.0, 1.0], [2.8, 2.5], [2.2, 2.5]])],
+                  corridor=(0.1, 0.0, 2.5), groups=[Group(np.array([4.0, -1.0]), 1.0)])
+    planner = PaccetPlanner(limits)
+    names = tuple(OBJECTIVES)
+    planner_ms = _median_ms(lambda: planner.plan(scene, np.array([0.4, 0.1]), names), repeats)
+
+    try:
+        agent = make_agent("usan", env, 0)
+        agent_kind = "usan (CNN + SVM + planner)"
+    except (FileNotFoundError, ValueError, ImportError):
+        agent = UsanAgent(limits, context_source="oracle")
+        agent_kind = "usan_oracle (no shipped CNN found: SVM + planner only)"
+    agent.observe_info(info) if hasattr(agent, "observe_info") else None
+    agent_ms = _median_ms(lambda: agent.predict(obs), repeats)
+    action = np.zeros(2, dtype=np.float32)
+    env.reset(seed=0)
+
+    def env_step() -> None:
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset(seed=0)
+
+    env_ms = _median_ms(env_step, repeats)
+    env.close()
+    cnn_every = getattr(getattr(agent, "config", None), "perception", None)
+    return {
+        "planner_ms_median": planner_ms,
+        "planner_samples": int(planner.v_samples * planner.w_samples),
+        "planner_objectives": list(names),
+        "agent_step_ms_median": agent_ms,
+        "env_step_ms_median": env_ms,
+        "agent_step_over_env_step": agent_ms / env_ms,
+        "agent": agent_kind,
+        "cnn_every": None if cnn_every is None else cnn_every.cnn_every,
+        "pinned_core": core,
+        "env": env_id,
+    }
+
+
+def bench_context(repeats: int = 50) -> dict[str, object]:
+    """``bench context``: median CNN latency per frame at 64x64 and 256x256, batch 1, one thread."""
+    from usan_gym.commands.context import cnn_inference_ms
+
+    core = pin_to_one_core()
+    return {"cnn_ms_64": cnn_inference_ms(64, repeats), "cnn_ms_256": cnn_inference_ms(256, max(10, repeats // 5)),
+            "pinned_core": core}

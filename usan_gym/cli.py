@@ -74,12 +74,15 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """Benchmarks of DESIGN section 10."""
-    from usan_gym.bench import bench_env
+    from usan_gym.bench import bench_context, bench_env, bench_planner
 
-    if args.part != "env":
-        raise SystemExit(f"usan-gym bench: unknown part {args.part!r} (available: env)")
-    result = bench_env(_env_ids(args.envs or "usan/Hallway-v0"), seconds=args.seconds)
-    if args.json:
+    if args.part == "planner":
+        result = bench_planner()
+    elif args.part == "context":
+        result = bench_context()
+    else:
+        result = bench_env(_env_ids(args.envs or "usan/Hallway-v0"), seconds=args.seconds)
+    if args.json or args.part != "env":
         print(json.dumps(result, indent=2))
         return 0
     print(f"{'env':24s} {'full [steps/s]':>15s} {'no image':>10s} {'bare sensors [1/s]':>19s} {'bare/full':>10s}")
@@ -123,7 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.set_defaults(func=cmd_evaluate)
 
     bench = sub.add_parser("bench", help="speed benchmarks")
-    bench.add_argument("part", choices=["env"], help="what to measure")
+    bench.add_argument("part", choices=["env", "planner", "context"], help="what to measure")
     bench.add_argument("--envs", default=None, help="env ids, comma separated, or 'all' (default Hallway)")
     bench.add_argument("--seconds", type=float, default=3.0, help="seconds per measurement")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
