@@ -46,4 +46,5 @@ def test_bench_planner_keys() -> None:
     result = bench_planner(repeats=3)
     assert result["planner_samples"] == 400 and len(result["planner_objectives"]) == 8
     assert result["planner_ms_median"] > 0 and result["agent_step_over_env_step"] > 0
-    assert result["agent_step_over_env_step"] == pytest.approx(result["agent_step_ms_median"] / result["env_step_ms_median"])
+    ratio = result["agent_step_ms_median"] / result["env_step_ms_median"]
+    assert result["agent_step_over_env_step"] == pytest.approx(ratio)

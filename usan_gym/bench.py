@@ -89,8 +89,10 @@ def _median_ms(fn: Callable[[], object], repeats: int) -> float:
 
 
 def bench_planner(repeats: int = 100, env_id: str = "usan/JoinQueue-v0") -> dict[str, object]:
-    """``bench planner``: one PaCcET decision with 400 samples and every objective, and the whole
-    UsanAgent step against one full-observation env step, measured side by side on a real scene.
+    """``bench planner``: a PaCcET decision and the whole UsanAgent step against an env step.
+
+    The decision has 400 samples and every objective; the agent step is compared with one
+    full-observation env step, measured side by side on a real scene.
     """
     from usan_gym.agents.objectives import OBJECTIVES
     from usan_gym.agents.planner import PaccetPlanner
