@@ -86,7 +86,8 @@ def goal_controller(limits: RobotLimits, v_gain: float = 1.0, w_gain: float = 2.
 
 def test_every_design_id_is_registered():
     expected = {"usan/Hallway-v0", "usan/ArtGallery-v0", "usan/VendingMachine-v0", "usan/JoinGroup-v0",
-                "usan/JoinQueue-v0", "usan/Other-v0", "usan/MultiContext-v0"}
+                "usan/JoinQueue-v0", "usan/Other-v0", "usan/MultiContext-v0",
+                "usan/MixedContext-v0"}  # a random context per episode, for the RL baselines
     assert set(ENV_IDS) == expected
     for env_id in ENV_IDS:
         assert env_id in gym.registry
