@@ -29,6 +29,7 @@ _EXPORTS: dict[str, str] = {
     "group_join_pose": "usan_gym.agents.social_goals",
     "queue_join_point": "usan_gym.agents.social_goals",
     "ContextClassifier": "usan_gym.agents.context_cnn",
+    "Sb3Agent": "usan_gym.agents.sb3",
     "load_selector_config": "usan_gym.agents.selector",
 }
 

@@ -94,7 +94,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 #: Modules adding further subcommands (see ``usan_gym.commands``).
-COMMAND_MODULES: tuple[str, ...] = ("usan_gym.commands.formation",)
+COMMAND_MODULES: tuple[str, ...] = ("usan_gym.commands.formation", "usan_gym.commands.train")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -75,6 +75,18 @@ def _random(env: gym.Env, seed: int) -> Any:
     return RandomAgent(seed)
 
 
+def _sb3(algo: str) -> Callable[[gym.Env, int], Any]:
+    """Factory of the shipped SB3 policy of ``algo`` for the env (its own, else the mixed-context one)."""
+
+    def factory(env: gym.Env, seed: int) -> Any:
+        from usan_gym.agents.sb3 import MIXED_ENV_ID, Sb3Agent
+
+        env_id = env.spec.id if env.spec is not None else MIXED_ENV_ID
+        return Sb3Agent.pretrained(algo, env_id, seed=seed)
+
+    return factory
+
+
 #: Agent name -> factory(env, seed). The ``usan_*`` variants are the ablations of DESIGN section 9.
 AGENT_FACTORIES: dict[str, Callable[[gym.Env, int], Any]] = {
     "usan": _usan,
@@ -82,11 +94,14 @@ AGENT_FACTORIES: dict[str, Callable[[gym.Env, int], Any]] = {
     "usan_weighted_sum": lambda env, seed: _usan(env, seed, method="weighted_sum"),
     "usan_all_objectives": lambda env, seed: _usan(env, seed, all_objectives=True),
     "dwa": _dwa,
+    "ppo": _sb3("ppo"),
+    "sac": _sb3("sac"),
     "random": _random,
 }
 
 #: What ``usan-gym evaluate`` runs by default.
-DEFAULT_AGENTS: tuple[str, ...] = ("usan", "usan_oracle", "usan_weighted_sum", "usan_all_objectives", "dwa")
+DEFAULT_AGENTS: tuple[str, ...] = ("usan", "usan_oracle", "usan_weighted_sum", "usan_all_objectives", "dwa", "ppo",
+                                   "sac")
 
 
 def make_agent(name: str, env: gym.Env, seed: int) -> Any:

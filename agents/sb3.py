@@ -1,0 +1,644 @@
+"""Stable-Baselines3 baselines (DESIGN section 9): features extractor, hyperparameters, shipped policies.
+
+* :class:`UsanFeaturesExtractor` turns the ``Dict`` observation into one feature vector: a small CNN for
+  ``image``, a 1D convolution for ``scan``, masked mean / max pooling of per-row features for ``people``
+  (with ``people_mask``) and ``detections`` (with ``detections_mask``), and the ``goal`` and ``velocity``.
+* :func:`load_hyperparameters` reads ``configs/baselines/<algo>.yaml`` (rl-zoo style: one entry per env
+  id over a ``default`` entry), strictly: an unknown key raises ``ValueError`` naming the field and file.
+* Shipped policies hold no pickle: ``policy.state_dict()`` saved with ``torch.save`` (read back with
+  ``weights_only=True``) beside a JSON file that rebuilds the policy (algo, policy kwargs, spaces,
+  observation keys) and records how it was trained; VecNormalize statistics, where used, are an NPZ.
+* :class:`Sb3Agent` acts from observations with the SB3 ``predict`` signature.
+
+This module never imports the simulator (``usan_gym.envs``) or pybullet.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import math
+from collections.abc import Mapping, Sequence
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch as th
+import yaml
+from gymnasium import spaces
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import nn
+
+#: Format version of the shipped policy JSON.
+FORMAT_VERSION = 1
+
+#: Supported algorithms.
+ALGOS: tuple[str, ...] = ("ppo", "sac")
+
+#: Observation keys of a policy trained without the camera (``--no-image``).
+NO_IMAGE_KEYS: tuple[str, ...] = ("scan", "people", "people_mask", "goal", "velocity")
+
+#: Activation names allowed in ``policy_kwargs.activation_fn``.
+ACTIVATIONS: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}
+
+#: Keys of ``policy_kwargs.features_extractor_kwargs`` (see :class:`UsanFeaturesExtractor`).
+EXTRACTOR_KEYS: tuple[str, ...] = ("features_dim", "row_dim", "scan_channels", "image_channels")
+
+#: ``policy_kwargs`` keys per algorithm (JSON-friendly subset of the SB3 policy arguments).
+POLICY_KEYS: dict[str, tuple[str, ...]] = {
+    "ppo": ("net_arch", "activation_fn", "ortho_init", "log_std_init", "share_features_extractor",
+            "features_extractor_kwargs"),
+    "sac": ("net_arch", "activation_fn", "log_std_init", "n_critics", "share_features_extractor",
+            "features_extractor_kwargs"),
+}
+
+#: Keys of a config entry that are ours (not arguments of the SB3 algorithm).
+TRAIN_KEYS: tuple[str, ...] = (
+    "policy", "n_timesteps", "n_envs", "observe", "scenario_overrides", "normalize", "norm_obs_keys",
+    "norm_reward", "clip_obs", "eval_freq", "eval_episodes", "checkpoint_freq", "final_eval_episodes",
+)
+
+#: SB3 constructor arguments set by the train command, never by the config.
+_RESERVED = ("self", "policy", "env", "tensorboard_log", "verbose", "seed", "device", "_init_setup_model",
+             "policy_kwargs")
+
+#: Algorithm arguments that may be strings (SAC's ``ent_coef: auto``, ``target_entropy: auto``).
+_STRING_KEYS = ("ent_coef", "target_entropy")
+
+#: Models folder of the package (shipped policies).
+MODELS_PACKAGE = "usan_gym.agents.models"
+
+
+# ---------------------------------------------------------------------------------------- features
+
+
+def _mlp(sizes: Sequence[int]) -> nn.Sequential:
+    """Linear + ReLU layers through ``sizes`` (ReLU after each layer)."""
+    layers: list[nn.Module] = []
+    for a, b in zip(sizes[:-1], sizes[1:], strict=True):
+        layers += [nn.Linear(a, b), nn.ReLU()]
+    return nn.Sequential(*layers)
+
+
+def masked_pool(rows: th.Tensor, mask: th.Tensor) -> th.Tensor:
+    """Masked mean and max over rows, and the valid fraction.
+
+    With m_i in {0, 1}: mean = sum_i m_i h_i / max(sum_i m_i, 1); max = max_{i: m_i = 1} h_i (0 when no
+    row is valid); fraction = sum_i m_i / K. An all-empty array gives zeros (finite).
+
+    Args:
+        rows: (B, K, H) row features.
+        mask: (B, K) validity (any dtype; > 0.5 = valid).
+
+    Returns:
+        (B, 2 H + 1) features [mean, max, fraction].
+    """
+    m = (mask > 0.5).to(rows.dtype).unsqueeze(-1)
+    count = m.sum(dim=1)
+    mean = (rows * m).sum(dim=1) / count.clamp(min=1.0)
+    filled = rows.masked_fill(m < 0.5, -1e9)
+    peak = th.where(count > 0, filled.max(dim=1).values, th.zeros_like(mean))
+    return th.cat([mean, peak, count / rows.shape[1]], dim=1)
+
+
+class UsanFeaturesExtractor(BaseFeaturesExtractor):
+    """Features of the usan-gym ``Dict`` observation for SB3 ``MultiInputPolicy``.
+
+    Branches (each only for keys in the space):
+
+    * ``image`` (H, W, 3) or (3, H, W), already scaled to [0, 1] by SB3: conv 5x5/2 -> conv 3x3/2 ->
+      conv 3x3/2 (ReLU), adaptive average pooling to 2x2, linear to ``row_dim``.
+    * ``scan`` (N,) [m]: divided by the space's maximum range, conv1d 5/2 -> conv1d 5/2 (ReLU), adaptive
+      average pooling to 8 cells, linear to ``row_dim``.
+    * ``people`` (K, 5) rows [x, y, vx, vy, id] (id dropped) with ``people_mask``: per-row MLP on
+      [x / 5, y / 5, vx, vy, r / 5] (r = sqrt(x^2 + y^2) [m]) then :func:`masked_pool`.
+    * ``detections`` (D, 6) rows [class, box (4), score] with ``detections_mask``: per-row MLP on
+      [one-hot(class, 3), box, score] then :func:`masked_pool`.
+    * ``goal`` [distance m, bearing rad] -> [d / 10, tanh(d), sin(bearing), cos(bearing)].
+    * ``velocity`` [v m/s, omega rad/s] as is.
+
+    The concatenation goes through linear + ReLU to ``features_dim``.
+
+    Args:
+        observation_space: The (SB3-preprocessed) ``Dict`` observation space.
+        features_dim: Output size.
+        row_dim: Width of each branch (and of the per-row MLPs).
+        scan_channels: Channels of the scan convolutions.
+        image_channels: Channels of the image convolutions.
+    """
+
+    def __init__(self, observation_space: spaces.Dict, features_dim: int = 128, row_dim: int = 32,
+                 scan_channels: int = 8, image_channels: int = 16) -> None:
+        super().__init__(observation_space, features_dim)
+        keys = set(observation_space.spaces)
+        for key, partner in (("people", "people_mask"), ("detections", "detections_mask")):
+            if (key in keys) != (partner in keys):
+                raise ValueError(f"observation space has {key!r} xor {partner!r}; both or neither are needed")
+        self.keys = tuple(k for k in ("image", "scan", "people", "detections", "goal", "velocity") if k in keys)
+        if not self.keys:
+            raise ValueError(f"no usable observation key in {sorted(keys)}")
+        size = 0
+        if "image" in keys:
+            shape = observation_space["image"].shape
+            self.image_channels_first = shape[0] in (1, 3, 4) and shape[-1] not in (1, 3, 4)
+            c_in = shape[0] if self.image_channels_first else shape[-1]
+            c = image_channels
+            self.image_net = nn.Sequential(
+                nn.Conv2d(c_in, c, 5, stride=2, padding=2), nn.ReLU(),
+                nn.Conv2d(c, 2 * c, 3, stride=2, padding=1), nn.ReLU(),
+                nn.Conv2d(2 * c, 2 * c, 3, stride=2, padding=1), nn.ReLU(),
+                nn.AdaptiveAvgPool2d(2), nn.Flatten(), nn.Linear(8 * c, row_dim), nn.ReLU())
+            size += row_dim
+        if "scan" in keys:
+            high = float(np.max(observation_space["scan"].high))
+            self.scan_scale = 1.0 / high if math.isfinite(high) and high > 0 else 0.1
+            c = scan_channels
+            self.scan_net = nn.Sequential(
+                nn.Conv1d(1, c, 5, stride=2, padding=2), nn.ReLU(),
+                nn.Conv1d(c, 2 * c, 5, stride=2, padding=2), nn.ReLU(),
+                nn.AdaptiveAvgPool1d(8), nn.Flatten(), nn.Linear(16 * c, row_dim), nn.ReLU())
+            size += row_dim
+        if "people" in keys:
+            self.people_net = _mlp([5, row_dim, row_dim])
+            size += 2 * row_dim + 1
+        if "detections" in keys:
+            self.detections_net = _mlp([8, row_dim, row_dim])
+            size += 2 * row_dim + 1
+        if "goal" in keys:
+            size += 4
+        if "velocity" in keys:
+            size += 2
+        self.head = nn.Sequential(nn.Linear(size, features_dim), nn.ReLU())
+
+    def forward(self, observations: dict[str, th.Tensor]) -> th.Tensor:
+        """(B, features_dim) features of a batch of observations."""
+        parts = []
+        if "image" in self.keys:
+            image = observations["image"].float()
+            if not self.image_channels_first:
+                image = image.permute(0, 3, 1, 2)
+            parts.append(self.image_net(image))
+        if "scan" in self.keys:
+            parts.append(self.scan_net(observations["scan"].float().unsqueeze(1) * self.scan_scale))
+        if "people" in self.keys:
+            p = observations["people"].float()
+            xy = p[..., 0:2]
+            rows = th.cat([xy / 5.0, p[..., 2:4], th.linalg.vector_norm(xy, dim=-1, keepdim=True) / 5.0], dim=-1)
+            parts.append(masked_pool(self.people_net(rows), observations["people_mask"]))
+        if "detections" in self.keys:
+            d = observations["detections"].float()
+            onehot = nn.functional.one_hot(d[..., 0].round().long().clamp(0, 2), 3).to(d.dtype)
+            parts.append(masked_pool(self.detections_net(th.cat([onehot, d[..., 1:6]], dim=-1)),
+                                     observations["detections_mask"]))
+        if "goal" in self.keys:
+            g = observations["goal"].float()
+            dist, bearing = g[:, 0:1], g[:, 1:2]
+            parts.append(th.cat([dist / 10.0, th.tanh(dist), th.sin(bearing), th.cos(bearing)], dim=1))
+        if "velocity" in self.keys:
+            parts.append(observations["velocity"].float())
+        return self.head(th.cat(parts, dim=1))
+
+
+# ---------------------------------------------------------------------------------------- config
+
+
+def _algo_class(algo: str) -> type:
+    from stable_baselines3 import PPO, SAC
+
+    if algo not in ALGOS:
+        raise ValueError(f"unknown algo {algo!r}; available: {list(ALGOS)}")
+    return {"ppo": PPO, "sac": SAC}[algo]
+
+
+def algo_arguments(algo: str) -> tuple[str, ...]:
+    """Constructor arguments of the SB3 algorithm that a config may set."""
+    names = inspect.signature(_algo_class(algo).__init__).parameters
+    return tuple(n for n in names if n not in _RESERVED)
+
+
+def _fail(source: str, field: str, message: str) -> ValueError:
+    return ValueError(f"{source}: {field}: {message}")
+
+
+def _check_entry(algo: str, entry: Any, source: str, where: str) -> dict[str, Any]:
+    """Validate one config entry; returns a copy with numbers normalized (``1e5`` -> 100000)."""
+    if not isinstance(entry, Mapping):
+        raise _fail(source, where, f"must be a mapping, got {type(entry).__name__}")
+    allowed = set(TRAIN_KEYS) | set(algo_arguments(algo)) | {"policy_kwargs"}
+    out: dict[str, Any] = {}
+    for key, value in entry.items():
+        field = f"{where}.{key}"
+        if key not in allowed:
+            raise _fail(source, field, f"unknown key (allowed: {sorted(allowed)})")
+        if key in ("n_timesteps", "n_envs", "eval_freq", "eval_episodes", "checkpoint_freq", "final_eval_episodes"):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value) or value < 0:
+                raise _fail(source, field, f"must be a non-negative integer, got {value!r}")
+            value = int(value)
+            if key in ("n_timesteps", "n_envs") and value < 1:
+                raise _fail(source, field, f"must be at least 1, got {value}")
+        elif key == "policy":
+            if value != "MultiInputPolicy":
+                raise _fail(source, field, f"only 'MultiInputPolicy' is supported, got {value!r}")
+        elif key in ("observe", "norm_obs_keys"):
+            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+                raise _fail(source, field, f"must be a list of observation keys, got {value!r}")
+        elif key in ("normalize", "norm_reward"):
+            if not isinstance(value, bool):
+                raise _fail(source, field, f"must be true or false, got {value!r}")
+        elif key == "scenario_overrides":
+            if not isinstance(value, Mapping):
+                raise _fail(source, field, f"must be a mapping, got {value!r}")
+        elif key == "policy_kwargs":
+            value = _check_policy_kwargs(algo, value, source, field)
+        elif isinstance(value, str) and key not in _STRING_KEYS:
+            raise _fail(source, field, f"must be a number (schedules are not supported), got {value!r}")
+        out[key] = value
+    return out
+
+
+def _check_policy_kwargs(algo: str, value: Any, source: str, where: str) -> dict[str, Any]:
+    if not isinstance(value, Mapping):
+        raise _fail(source, where, f"must be a mapping, got {value!r}")
+    for key, v in value.items():
+        field = f"{where}.{key}"
+        if key not in POLICY_KEYS[algo]:
+            raise _fail(source, field, f"unknown key (allowed: {list(POLICY_KEYS[algo])})")
+        if key == "activation_fn" and v not in ACTIVATIONS:
+            raise _fail(source, field, f"must be one of {list(ACTIVATIONS)}, got {v!r}")
+        if key == "features_extractor_kwargs":
+            if not isinstance(v, Mapping):
+                raise _fail(source, field, f"must be a mapping, got {v!r}")
+            for k, n in v.items():
+                if k not in EXTRACTOR_KEYS:
+                    raise _fail(source, f"{field}.{k}", f"unknown key (allowed: {list(EXTRACTOR_KEYS)})")
+                if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+                    raise _fail(source, f"{field}.{k}", f"must be a positive integer, got {n!r}")
+        if key == "net_arch":
+            flat = [x for part in (v.values() if isinstance(v, Mapping) else [v]) for x in part] \
+                if isinstance(v, (list, Mapping)) else None
+            if flat is None or not all(isinstance(x, int) and not isinstance(x, bool) and x > 0 for x in flat):
+                raise _fail(source, field, f"must be a list of positive integers or a mapping of them, got {v!r}")
+    return dict(value)
+
+
+def load_hyperparameters(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
+    """The hyperparameters of ``algo`` for ``env_id``: the env's entry merged over ``default``.
+
+    Args:
+        algo: "ppo" or "sac".
+        env_id: The env id (an entry of that name is optional).
+        path: A YAML file (default: the shipped ``configs/baselines/<algo>.yaml``).
+
+    Raises:
+        ValueError: Unknown algo, unreadable YAML, or an unknown / badly typed key (message names the
+            field and the file).
+    """
+    _algo_class(algo)
+    if path is None:
+        resource = resources.files("usan_gym.configs.baselines") / f"{algo}.yaml"
+        source, text = f"configs/baselines/{algo}.yaml", resource.read_text()
+    else:
+        source, text = str(path), Path(path).read_text()
+    try:
+        data = yaml.safe_load(text) or {}
+    except yaml.YAMLError as err:
+        raise ValueError(f"{source}: not valid YAML: {err}") from err
+    if not isinstance(data, Mapping):
+        raise ValueError(f"{source}: must be a mapping of env id (or 'default') to hyperparameters")
+    entries = {str(k): _check_entry(algo, v, source, str(k)) for k, v in data.items()}
+    merged = dict(entries.get("default", {}))
+    for key, value in entries.get(env_id, {}).items():
+        if key == "policy_kwargs" and isinstance(merged.get(key), dict):
+            merged[key] = {**merged[key], **value}
+        else:
+            merged[key] = value
+    return merged
+
+
+def policy_kwargs_for_sb3(policy_kwargs: Mapping[str, Any]) -> dict[str, Any]:
+    """JSON/YAML policy kwargs -> SB3 policy kwargs (activation class, our features extractor)."""
+    out = {k: v for k, v in policy_kwargs.items() if k != "features_extractor_kwargs"}
+    if "activation_fn" in out:
+        out["activation_fn"] = ACTIVATIONS[out["activation_fn"]]
+    out["features_extractor_class"] = UsanFeaturesExtractor
+    out["features_extractor_kwargs"] = dict(policy_kwargs.get("features_extractor_kwargs", {}))
+    return out
+
+
+# ---------------------------------------------------------------------------------------- spaces as JSON
+
+
+def _number(x: float) -> float | str:
+    return float(x) if math.isfinite(x) else ("inf" if x > 0 else "-inf")
+
+
+def _bound(value: np.ndarray) -> float | str | list:
+    flat = value.reshape(-1)
+    if np.all(flat == flat[0]):
+        return _number(float(flat[0]))
+    return [_number(float(v)) for v in flat]
+
+
+def space_to_json(space: spaces.Space) -> dict[str, Any]:
+    """A ``Box`` or ``Dict`` of boxes as JSON (bounds as numbers, "inf" / "-inf")."""
+    if isinstance(space, spaces.Dict):
+        return {"type": "Dict", "spaces": {k: space_to_json(s) for k, s in space.spaces.items()}}
+    if isinstance(space, spaces.Box):
+        return {"type": "Box", "shape": list(space.shape), "dtype": str(space.dtype),
+                "low": _bound(space.low), "high": _bound(space.high)}
+    raise ValueError(f"only Box and Dict spaces are supported, got {space}")
+
+
+def space_from_json(data: Any) -> spaces.Space:
+    """Inverse of :func:`space_to_json`; ``ValueError`` on a malformed entry."""
+    try:
+        if data["type"] == "Dict":
+            return spaces.Dict({k: space_from_json(v) for k, v in data["spaces"].items()})
+        if data["type"] == "Box":
+            shape = tuple(int(n) for n in data["shape"])
+            dtype = np.dtype(data["dtype"])
+
+            def bound(b: Any) -> np.ndarray:
+                return np.asarray(np.array(b, dtype=np.float64).reshape(-1) if isinstance(b, list)
+                                  else float(b), dtype=np.float64)
+
+            low, high = bound(data["low"]), bound(data["high"])
+            low = np.broadcast_to(low.reshape(shape) if low.ndim else low, shape)
+            high = np.broadcast_to(high.reshape(shape) if high.ndim else high, shape)
+            return spaces.Box(low.astype(dtype), high.astype(dtype), shape, dtype)
+    except (KeyError, TypeError, ValueError) as err:
+        raise ValueError(f"malformed space entry {data!r}: {err}") from err
+    raise ValueError(f"unknown space type in {data!r}")
+
+
+# ---------------------------------------------------------------------------------------- export / load
+
+
+def build_policy(algo: str, observation_space: spaces.Space, action_space: spaces.Space,
+                 policy_kwargs: Mapping[str, Any]) -> Any:
+    """A fresh SB3 ``MultiInputPolicy`` of ``algo`` (weights to be loaded), on the CPU."""
+    if algo == "ppo":
+        from stable_baselines3.common.policies import MultiInputActorCriticPolicy as policy_class
+    elif algo == "sac":
+        from stable_baselines3.sac.policies import MultiInputPolicy as policy_class
+    else:
+        raise ValueError(f"unknown algo {algo!r}; available: {list(ALGOS)}")
+    return policy_class(observation_space, action_space, lambda _: 0.0, **policy_kwargs_for_sb3(policy_kwargs))
+
+
+def save_vecnormalize_npz(vecnormalize: Any, path: Path) -> Path:
+    """VecNormalize running statistics as numbers (NPZ): per observation key mean / var / count, returns."""
+    arrays: dict[str, np.ndarray] = {
+        "clip_obs": np.array(vecnormalize.clip_obs), "clip_reward": np.array(vecnormalize.clip_reward),
+        "epsilon": np.array(vecnormalize.epsilon), "gamma": np.array(vecnormalize.gamma),
+        "norm_obs": np.array(vecnormalize.norm_obs), "norm_reward": np.array(vecnormalize.norm_reward),
+        "ret_mean": np.asarray(vecnormalize.ret_rms.mean), "ret_var": np.asarray(vecnormalize.ret_rms.var),
+        "ret_count": np.array(vecnormalize.ret_rms.count),
+        "obs_keys": np.array(list(vecnormalize.norm_obs_keys or []), dtype=np.str_),
+    }
+    for key in vecnormalize.norm_obs_keys or []:
+        rms = vecnormalize.obs_rms[key]
+        arrays[f"obs_{key}_mean"] = np.asarray(rms.mean)
+        arrays[f"obs_{key}_var"] = np.asarray(rms.var)
+        arrays[f"obs_{key}_count"] = np.array(rms.count)
+    np.savez(path, **arrays)
+    return path
+
+
+def load_vecnormalize_npz(path: Path, vecnormalize: Any | None = None) -> dict[str, np.ndarray]:
+    """Read :func:`save_vecnormalize_npz` (no pickle); optionally restore the stats into ``vecnormalize``."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except (OSError, ValueError, EOFError) as err:
+        raise ValueError(f"{path}: not a VecNormalize NPZ file: {err}") from err
+    needed = ("clip_obs", "epsilon", "obs_keys", "ret_mean", "ret_var", "ret_count")
+    missing = [k for k in needed if k not in arrays] + [
+        f"obs_{k}_{s}" for k in arrays.get("obs_keys", []) for s in ("mean", "var", "count")
+        if f"obs_{k}_{s}" not in arrays]
+    if missing:
+        raise ValueError(f"{path}: VecNormalize NPZ lacks {missing}")
+    if vecnormalize is not None:
+        vecnormalize.ret_rms.mean, vecnormalize.ret_rms.var = arrays["ret_mean"], arrays["ret_var"]
+        vecnormalize.ret_rms.count = float(arrays["ret_count"])
+        for key in [str(k) for k in arrays["obs_keys"]]:
+            rms = vecnormalize.obs_rms[key]
+            rms.mean, rms.var = arrays[f"obs_{key}_mean"], arrays[f"obs_{key}_var"]
+            rms.count = float(arrays[f"obs_{key}_count"])
+    return arrays
+
+
+def export_policy(policy: Any, algo: str, policy_kwargs: Mapping[str, Any], stem: Path,
+                  metadata: Mapping[str, Any], vecnormalize: Any | None = None) -> list[Path]:
+    """Write the policy files and return their paths (JSON first).
+
+    ``<stem>.pt`` holds the state dict, ``<stem>.json`` the rebuild recipe and ``metadata``, and, with
+    VecNormalize observation statistics, ``<stem>.npz`` the statistics.
+
+    Args:
+        policy: The trained SB3 policy (``model.policy``).
+        algo: "ppo" or "sac".
+        policy_kwargs: JSON-friendly policy kwargs (as in the config).
+        stem: Output path without suffix.
+        metadata: Training record (command, seed, timesteps, wall-clock, learning curve, eval metrics, ...).
+        vecnormalize: The training VecNormalize wrapper, if any.
+    """
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    pt, js = stem.with_suffix(".pt"), stem.with_suffix(".json")
+    th.save({k: v.detach().cpu() for k, v in policy.state_dict().items()}, pt)
+    written = [pt]
+    normalization = None
+    if vecnormalize is not None and vecnormalize.norm_obs and vecnormalize.norm_obs_keys:
+        npz = save_vecnormalize_npz(vecnormalize, stem.with_suffix(".npz"))
+        normalization = {"file": npz.name, "keys": list(vecnormalize.norm_obs_keys)}
+        written.append(npz)
+    record = {
+        "format_version": FORMAT_VERSION, "algo": algo, "policy": "MultiInputPolicy",
+        "policy_kwargs": dict(policy_kwargs), "observation_space": space_to_json(policy.observation_space),
+        "action_space": space_to_json(policy.action_space), "observe": list(policy.observation_space.spaces),
+        "weights": pt.name, "obs_normalization": normalization, **dict(metadata),
+    }
+    js.write_text(json.dumps(record, indent=2) + "\n")
+    return [js, *written]
+
+
+def _read_record(path: Path) -> dict[str, Any]:
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{path}: not a policy JSON file: {err}") from err
+    if not isinstance(record, dict):
+        raise ValueError(f"{path}: must hold a JSON object")
+    missing = [k for k in ("format_version", "algo", "policy_kwargs", "observation_space", "action_space",
+                           "weights") if k not in record]
+    if missing:
+        raise ValueError(f"{path}: missing fields {missing}")
+    if record["format_version"] != FORMAT_VERSION:
+        raise ValueError(f"{path}: format_version {record['format_version']!r}, expected {FORMAT_VERSION}")
+    if record["algo"] not in ALGOS:
+        raise ValueError(f"{path}: unknown algo {record['algo']!r}")
+    return record
+
+
+def _load_state(path: Path) -> dict[str, th.Tensor]:
+    try:
+        state = th.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # noqa: BLE001 - torch raises many types for a bad file
+        raise ValueError(f"{path}: not a torch state_dict file (or corrupt): {err}") from err
+    if not isinstance(state, dict) or not all(isinstance(v, th.Tensor) for v in state.values()):
+        raise ValueError(f"{path}: does not hold a state_dict of tensors")
+    return state
+
+
+def models_dir() -> Path:
+    """Folder of the shipped policies (package data)."""
+    return Path(str(resources.files(MODELS_PACKAGE)))
+
+
+def model_name(algo: str, env_id: str) -> str:
+    """File stem of a shipped policy: ``"ppo", "usan/MixedContext-v0"`` -> ``"ppo_mixed_context"``."""
+    base = env_id.split("/")[-1].rsplit("-v", 1)[0]
+    snake = "".join(f"_{c.lower()}" if c.isupper() and i else c.lower() for i, c in enumerate(base))
+    return f"{algo}_{snake}"
+
+
+#: The env whose policy stands in for envs without their own.
+MIXED_ENV_ID = "usan/MixedContext-v0"
+
+
+class Sb3Agent:
+    """A trained SB3 policy acting on usan-gym observations (SB3 ``predict`` signature).
+
+    Args:
+        policy: The SB3 policy (weights loaded).
+        record: The JSON record it came with.
+        obs_stats: VecNormalize observation statistics {key: (mean, var)}, clip and epsilon, or None.
+        seed: Seed of the generator for stochastic predictions.
+    """
+
+    def __init__(self, policy: Any, record: Mapping[str, Any], obs_stats: dict[str, Any] | None = None,
+                 seed: int | None = None) -> None:
+        self.policy = policy.eval()
+        self.record = dict(record)
+        self.algo = str(record["algo"])
+        self.observe = tuple(policy.observation_space.spaces)
+        self.obs_stats = obs_stats
+        self.rng = np.random.default_rng(seed)
+
+    # --------------------------------------------------------------------------- loading
+    @classmethod
+    def load(cls, path: str | Path, seed: int | None = None) -> Sb3Agent:
+        """Load a policy from its JSON file (the weights file and NPZ beside it).
+
+        Raises:
+            ValueError: A corrupt, incomplete or mismatched JSON / weights / NPZ file.
+            FileNotFoundError: A missing file.
+        """
+        path = Path(path)
+        if path.suffix != ".json":
+            path = path.with_suffix(".json")
+        if not path.is_file():
+            raise FileNotFoundError(f"no policy file {path}")
+        record = _read_record(path)
+        obs_space = space_from_json(record["observation_space"])
+        act_space = space_from_json(record["action_space"])
+        if not isinstance(obs_space, spaces.Dict) or not isinstance(act_space, spaces.Box):
+            raise ValueError(f"{path}: needs a Dict observation space and a Box action space")
+        try:
+            policy = build_policy(record["algo"], obs_space, act_space, record["policy_kwargs"])
+        except (TypeError, KeyError, ValueError) as err:
+            raise ValueError(f"{path}: cannot rebuild the policy from policy_kwargs: {err}") from err
+        weights = path.parent / str(record["weights"])
+        if not weights.is_file():
+            raise FileNotFoundError(f"{path}: weights file {weights} is missing")
+        try:
+            policy.load_state_dict(_load_state(weights), strict=True)
+        except RuntimeError as err:
+            raise ValueError(f"{weights}: weights do not match the policy described in {path.name}: {err}") from err
+        stats = None
+        norm = record.get("obs_normalization")
+        if norm:
+            arrays = load_vecnormalize_npz(path.parent / str(norm["file"]))
+            stats = {"clip": float(arrays["clip_obs"]), "epsilon": float(arrays["epsilon"]),
+                     "keys": {str(k): (arrays[f"obs_{k}_mean"], arrays[f"obs_{k}_var"]) for k in arrays["obs_keys"]}}
+        return cls(policy, record, stats, seed)
+
+    @classmethod
+    def shipped(cls) -> dict[str, list[str]]:
+        """Shipped policies: algo -> env ids they were trained on."""
+        out: dict[str, list[str]] = {a: [] for a in ALGOS}
+        for path in sorted(models_dir().glob("*.json")):
+            try:
+                record = json.loads(path.read_text())
+            except (OSError, json.JSONDecodeError):
+                continue
+            if isinstance(record, dict) and record.get("algo") in ALGOS and "env_id" in record:
+                if path.stem == model_name(record["algo"], record["env_id"]):
+                    out[record["algo"]].append(record["env_id"])
+        return out
+
+    @classmethod
+    def pretrained(cls, algo: str = "ppo", env_id: str = MIXED_ENV_ID, seed: int | None = None) -> Sb3Agent:
+        """The shipped ``algo`` policy for ``env_id``.
+
+        The one trained on that env if shipped, else the mixed-context one, else the first shipped
+        policy of ``algo`` (by env id).
+
+        Raises:
+            ValueError: Unknown algo or no shipped policy of that algo.
+        """
+        if algo not in ALGOS:
+            raise ValueError(f"unknown algo {algo!r}; available: {list(ALGOS)}")
+        trained = cls.shipped()[algo]
+        if not trained:
+            raise ValueError(f"no shipped {algo} policy in {models_dir()}")
+        chosen = env_id if env_id in trained else MIXED_ENV_ID if MIXED_ENV_ID in trained else trained[0]
+        return cls.load(models_dir() / f"{model_name(algo, chosen)}.json", seed=seed)
+
+    # --------------------------------------------------------------------------- acting
+    def seed(self, seed: int) -> None:
+        """Reseed the generator of stochastic predictions."""
+        self.rng = np.random.default_rng(seed)
+
+    def _prepare(self, observation: Mapping[str, Any]) -> dict[str, np.ndarray]:
+        """The policy's keys of one observation, checked (shape, finite) and normalized as in training."""
+        if not isinstance(observation, Mapping):
+            raise ValueError(f"observation must be a dict of arrays, got {type(observation).__name__}")
+        missing = [k for k in self.observe if k not in observation]
+        if missing:
+            raise ValueError(f"observation lacks {missing} (this policy observes {list(self.observe)})")
+        obs = {}
+        for key in self.observe:
+            value = np.asarray(observation[key])
+            space = self.policy.observation_space[key]
+            ok = value.shape == space.shape or value.shape[1:] == space.shape or (
+                key == "image" and sorted(value.shape[-3:]) == sorted(space.shape))
+            if not ok:
+                raise ValueError(f"observation {key!r} has shape {value.shape}, the policy expects {space.shape}")
+            if value.dtype.kind == "f" and not np.all(np.isfinite(value)):
+                raise ValueError(f"observation {key!r} holds NaN or inf")
+            obs[key] = value
+        if self.obs_stats:
+            eps, clip = self.obs_stats["epsilon"], self.obs_stats["clip"]
+            for key, (mean, var) in self.obs_stats["keys"].items():
+                obs[key] = np.clip((obs[key] - mean) / np.sqrt(var + eps), -clip, clip).astype(np.float32)
+        return obs
+
+    def predict(self, observation: Mapping[str, Any], state: Any = None, episode_start: Any = None,
+                deterministic: bool = False) -> tuple[np.ndarray, Any]:
+        """Normalized action(s) in [-1, 1]^2 for one observation (or a batch) and the unchanged state.
+
+        Stochastic predictions draw a torch seed from the agent's generator and sample under it.
+        """
+        obs = self._prepare(observation)
+        if deterministic:
+            action, _ = self.policy.predict(obs, state, episode_start, deterministic=True)
+        else:
+            with th.random.fork_rng(devices=[]):
+                th.manual_seed(int(self.rng.integers(2**62)))
+                action, _ = self.policy.predict(obs, state, episode_start, deterministic=False)
+        action = np.asarray(action, dtype=np.float32)
+        if not np.all(np.isfinite(action)):
+            raise ValueError("the policy produced a non-finite action (corrupt weights?)")
+        return np.clip(action, -1.0, 1.0), state

@@ -1,0 +1,36 @@
+# PPO hyperparameters for `usan-gym train --algo ppo` (rl-zoo style: one entry per env id, merged over
+# `default`). Keys: the arguments of stable_baselines3.PPO plus n_timesteps, n_envs, observe,
+# scenario_overrides, normalize / norm_obs_keys / norm_reward / clip_obs (VecNormalize), eval_freq,
+# eval_episodes, checkpoint_freq (env steps, all envs together), final_eval_episodes. An unknown key is an
+# error naming the field and this file.
+default:
+  policy: MultiInputPolicy
+  n_timesteps: 200000
+  n_envs: 2
+  n_steps: 512            # per env: 1024 steps per rollout with 2 envs
+  batch_size: 128
+  n_epochs: 5
+  learning_rate: 0.0003
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  normalize: true         # VecNormalize: rewards only (the extractor scales its inputs itself)
+  norm_obs_keys: []
+  norm_reward: true
+  eval_freq: 20000
+  eval_episodes: 5
+  checkpoint_freq: 50000
+  final_eval_episodes: 30
+  policy_kwargs:
+    net_arch: {pi: [64, 64], vf: [64, 64]}
+    activation_fn: tanh
+    log_std_init: -0.5
+    features_extractor_kwargs: {features_dim: 128, row_dim: 32}
+usan/Hallway-v0:
+  n_timesteps: 120000     # the shipped ppo_hallway run (about 13 min on 2 busy cores)
+usan/MixedContext-v0:
+  n_timesteps: 150000     # the shipped ppo_mixed_context run (about 17 min)
+  final_eval_episodes: 60

@@ -1,0 +1,29 @@
+# SAC hyperparameters for `usan-gym train --algo sac` (rl-zoo style: one entry per env id, merged over
+# `default`). Keys: the arguments of stable_baselines3.SAC plus n_timesteps, n_envs, observe,
+# scenario_overrides, normalize / norm_obs_keys / norm_reward / clip_obs (VecNormalize), eval_freq,
+# eval_episodes, checkpoint_freq (env steps, all envs together), final_eval_episodes. An unknown key is an
+# error naming the field and this file.
+default:
+  policy: MultiInputPolicy
+  n_timesteps: 40000
+  n_envs: 2
+  learning_rate: 0.0003
+  buffer_size: 50000
+  learning_starts: 1000
+  batch_size: 128
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 2            # vec-env steps: one gradient step per 4 env steps with 2 envs (CPU budget)
+  gradient_steps: 1
+  ent_coef: auto
+  normalize: false
+  eval_freq: 10000
+  eval_episodes: 5
+  checkpoint_freq: 25000
+  final_eval_episodes: 30
+  policy_kwargs:
+    net_arch: [64, 64]
+    activation_fn: relu
+    features_extractor_kwargs: {features_dim: 128, row_dim: 32}
+usan/Hallway-v0:
+  n_timesteps: 40000
