@@ -17,9 +17,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from usan_gym.envs.layout import Corridor, Group, Layout
 from usan_gym.envs.state import WorldState
-
 from usan_gym.geometry import points_in_polygon, segments_intersect, wrap_angle
 from usan_gym.types import OUTCOMES
 

@@ -28,8 +28,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from usan_gym.envs.layout import Layout, PersonSpec
 
+from usan_gym.envs.layout import Layout, PersonSpec
 from usan_gym.scenario import PeopleConfig, SocialForceConfig
 
 #: The robot's body radius as seen by the walkers [m] (Pioneer 3-DX footprint).

@@ -19,9 +19,9 @@ import math
 
 import numpy as np
 from PIL import Image, ImageDraw
+
 from usan_gym.envs.layout import Box, Layout
 from usan_gym.envs.state import WorldState
-
 from usan_gym.types import Context
 
 RGB = tuple[int, int, int]

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from usan_gym.envs.layout import ActivityZone, Box, Corridor, Group, Layout, PersonSpec, Queue
 from usan_gym.envs.metrics import (
     CANONICAL_METRICS,
@@ -24,7 +25,6 @@ from usan_gym.envs.metrics import (
     surface_distances,
 )
 from usan_gym.envs.state import WorldState
-
 from usan_gym.geometry import points_in_polygon
 
 R_ROBOT, R_PERSON, DT = 0.26, 0.25, 0.1

@@ -7,9 +7,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+
 from usan_gym.envs.layout import Box, Group, Layout, PersonSpec, Queue
 from usan_gym.envs.people import MODE_LEAVE, ROBOT_RADIUS, Crowd
-
 from usan_gym.scenario import PeopleConfig, Range
 
 DT = 0.1

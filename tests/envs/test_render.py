@@ -8,6 +8,7 @@ import imageio.v2 as imageio_v2
 import imageio.v3 as iio
 import numpy as np
 import pytest
+
 from usan_gym.envs.layout import ActivityZone, Box, Corridor, Group, Layout, PersonSpec, Queue, Region
 from usan_gym.envs.render import (
     BOX_COLORS,
@@ -21,7 +22,6 @@ from usan_gym.envs.render import (
     queue_tail,
 )
 from usan_gym.envs.state import WorldState
-
 from usan_gym.types import Context
 from usan_gym.video import save_animation
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from usan_gym.envs.tracking import (
     MAX_TRACK_GAP,
     PeopleTracker,
@@ -12,7 +13,6 @@ from usan_gym.envs.tracking import (
     detections_from_segmentation,
     line_of_sight,
 )
-
 from usan_gym.scenario import DetectionConfig, TrackerConfig
 
 EXACT = TrackerConfig(max_people=4, range_max=8.0, fov=270.0, position_noise_std=0.0,
