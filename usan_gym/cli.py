@@ -61,7 +61,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if unknown:
         raise SystemExit(f"usan-gym: unknown agent(s) {unknown}; available: {sorted(AGENT_FACTORIES)}")
     out = Path(args.out) if args.out else None
-    result = evaluate(_env_ids(args.envs), agents, args.episodes, args.seed, out, workers=args.workers,
+    from usan_gym.registration import SCENARIOS
+
+    # "all" means the seven context envs; the mixed-context training env can be named explicitly.
+    env_ids = list(SCENARIOS) if args.envs in (None, "", "all") else _env_ids(args.envs)
+    result = evaluate(env_ids, agents, args.episodes, args.seed, out, workers=args.workers,
                       backend=args.backend, show_progress=not args.json)
     if args.json:
         print(json.dumps(result.summary, indent=2))
@@ -116,8 +120,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("evaluate", help="USAN vs baselines on every context: tables, CSV, JSON, plots")
     ev.add_argument("--agents", default=None, help="comma separated (default: usan, its ablations and dwa)")
-    ev.add_argument("--envs", default="all", help="env ids, comma separated, or 'all'")
-    ev.add_argument("--episodes", type=int, default=3, help="episodes per env and agent")
+    ev.add_argument("--envs", default="all", help="env ids, comma separated, or 'all' (the seven context envs)")
+    ev.add_argument("--episodes", type=int, default=2, help="episodes per env and agent")
     ev.add_argument("--seed", type=int, default=1000, help="first episode seed (seeds seed..seed+episodes-1)")
     ev.add_argument("--out", default="runs/evaluate", help="output folder ('' for none)")
     ev.add_argument("--workers", type=int, default=2, help="worker processes of the local backend")
