@@ -98,7 +98,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 #: Modules adding further subcommands (see ``usan_gym.commands``).
-COMMAND_MODULES: tuple[str, ...] = ("usan_gym.commands.formation", "usan_gym.commands.train")
+COMMAND_MODULES: tuple[str, ...] = ("usan_gym.commands.formation", "usan_gym.commands.train", "usan_gym.commands.context")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -5,11 +5,13 @@ randomized world per reset (layout, textures, colours, lighting, people), and th
 at random poses inside a region of the wanted class, facing into the room:
 
 * ``art_gallery`` / ``vending_machine``: towards one of the region's artworks / machines (the class's
-  landmark), from 1.2-4.5 m in front of it, with +-20 deg of yaw jitter (it stays in the 60 deg view);
-* ``hallway``: along the corridor, either way, +-20 deg;
+  landmark), from 1.2-4.0 m in front of it, with +-20 deg of yaw jitter (it stays in the 60 deg view);
+* ``hallway``: along the corridor, either way, with at least 3 m of corridor ahead, +-20 deg;
 * ``other``: towards a random point of the room at least 2.5 m away.
 
-Candidate positions keep 0.4 m from every obstacle face and 0.45 m from every person. The camera's
+Candidate positions keep 0.4 m from every obstacle face and 1 m from every person, and no person
+stands within 0.45 m of the line of sight to a landmark (a spectator or a queue must not hide the
+artwork or machine that defines the class, else the label is not visible in the image). The camera's
 height and pitch are drawn per image (mount height +- 0.15 m, pitch +- 8 deg) and the robot body is
 moved to the pose, so the images look like the env's ``image`` observation. The label is
 ``layout.visual_context_at(camera position)``, the env's own ground truth (groups and queues are
@@ -54,7 +56,7 @@ import numpy as np
 from usan_gym.geometry import point_segment_distance, points_in_polygon
 from usan_gym.types import VISUAL_CONTEXTS, Context
 
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 3
 FORMAT = "usan-gym-images"
 SPLITS: tuple[str, ...] = ("train", "val", "test", "shifted")
 CLASS_NAMES: tuple[str, ...] = tuple(c.value for c in VISUAL_CONTEXTS)
@@ -84,11 +86,13 @@ CAMERA_JITTER: dict[str, float] = {"mount_height_jitter": 0.15, "pitch_jitter": 
 
 LANDMARKS: dict[str, str] = {"art_gallery": "artwork", "vending_machine": "vending_machine"}
 OBSTACLE_CLEARANCE = 0.4  # [m] camera position to any obstacle face
-PERSON_CLEARANCE = 0.45  # [m] camera position to any person centre
+PERSON_CLEARANCE = 1.0  # [m] camera position to any person centre (a closer person fills the view)
+SIGHT_CLEARANCE = 0.45  # [m] person centre to the line of sight towards a landmark
 YAW_JITTER = np.radians(20.0)  # [rad]
-LANDMARK_DISTANCE = (1.2, 4.5)  # [m] in front of the landmark
+LANDMARK_DISTANCE = (1.2, 4.0)  # [m] in front of the landmark
 LANDMARK_LATERAL = 2.0  # [m] +- along the landmark's wall
 MIN_LOOK_DISTANCE = 2.5  # [m] "other": to the look-at point
+LOOK_AHEAD = 3.0  # [m] hallway: free corridor ahead of the camera
 CANDIDATES = 96
 
 
@@ -175,6 +179,13 @@ def _clear(layout: Any, points: np.ndarray, people_xy: np.ndarray) -> np.ndarray
     return ok
 
 
+def _sight_clear(positions: np.ndarray, targets: np.ndarray, people_xy: np.ndarray) -> np.ndarray:
+    """Bool (P,): no person within :data:`SIGHT_CLEARANCE` of the segment position -> target."""
+    segments = np.stack([positions, targets], axis=1)  # (P, 2, 2)
+    d = point_segment_distance(people_xy, segments)  # (people, P)
+    return d.min(axis=0) >= SIGHT_CLEARANCE
+
+
 def _points_in_regions(polygons: list[np.ndarray], rng: np.random.Generator, m: int) -> np.ndarray:
     """(m, 2) points drawn uniformly in the bounding boxes of randomly chosen region polygons [m]."""
     lo = np.array([p.min(axis=0) for p in polygons])
@@ -224,7 +235,10 @@ def _room_candidates(layout: Any, cls: str, rng: np.random.Generator) -> tuple[n
         owner = np.argmax(inside, axis=1)
         axis = np.where(along_x[owner][:, None], [[1.0, 0.0]], [[0.0, 1.0]])
         sign = np.where(rng.random(CANDIDATES) < 0.5, -1.0, 1.0)[:, None]
-        return positions, positions + 5.0 * sign * axis
+        # Keep views down the corridor: the point LOOK_AHEAD metres ahead must still be in a hallway.
+        ahead = positions + LOOK_AHEAD * sign * axis
+        down = visual_contexts(layout, ahead) == cls
+        return positions[down], (positions + 5.0 * sign * axis)[down]
     targets = _points_in_regions(polygons, rng, CANDIDATES)
     far = np.linalg.norm(targets - positions, axis=1) >= MIN_LOOK_DISTANCE
     return positions[far], targets[far]
@@ -243,6 +257,8 @@ def sample_poses(layout: Any, cls: str, people_xy: np.ndarray, rng: np.random.Ge
         return np.zeros((0, 3))
     positions, targets = found
     ok = (visual_contexts(layout, positions) == cls) & _clear(layout, positions, people_xy)
+    if cls in LANDMARKS and len(people_xy):
+        ok &= _sight_clear(positions, targets, people_xy)
     positions, targets = positions[ok][:n], targets[ok][:n]
     d = targets - positions
     yaw = np.arctan2(d[:, 1], d[:, 0]) + rng.uniform(-YAW_JITTER, YAW_JITTER, len(positions))
