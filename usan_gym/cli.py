@@ -1,4 +1,4 @@
-"""The ``usan-gym`` command line: run episodes, benchmark."""
+"""The ``usan-gym`` command line: evaluate agents, run episodes, train, make datasets, benchmark."""
 
 from __future__ import annotations
 
@@ -98,7 +98,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 #: Modules adding further subcommands (see ``usan_gym.commands``).
-COMMAND_MODULES: tuple[str, ...] = ("usan_gym.commands.formation", "usan_gym.commands.train", "usan_gym.commands.context")
+COMMAND_MODULES: tuple[str, ...] = (
+    "usan_gym.commands.formation",
+    "usan_gym.commands.train",
+    "usan_gym.commands.context",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
