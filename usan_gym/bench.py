@@ -157,3 +157,29 @@ def bench_context(repeats: int = 50) -> dict[str, object]:
     core = pin_to_one_core()
     return {"cnn_ms_64": cnn_inference_ms(64, repeats), "cnn_ms_256": cnn_inference_ms(256, max(10, repeats // 5)),
             "pinned_core": core}
+
+
+def bench_train(seconds: float = 20.0) -> dict[str, object]:
+    """``bench train``: PPO training throughput (env steps/s) with 2 subprocess envs, with and without the image."""
+    from usan_gym.commands.train import ppo_training_steps_per_s
+
+    return {
+        "ppo_steps_per_s_image": ppo_training_steps_per_s(image=True, seconds=seconds),
+        "ppo_steps_per_s_no_image": ppo_training_steps_per_s(image=False, seconds=seconds),
+        "n_envs": 2,
+        "vec_env": "SubprocVecEnv",
+    }
+
+
+def bench_evaluate(episodes: int = 4, agent: str = "dwa", env_id: str = "usan/Hallway-v0") -> dict[str, object]:
+    """``bench evaluate``: wall-clock of the same evaluation jobs with 1 and 2 local worker processes."""
+    from usan_gym.evaluate import Job, run_local
+
+    jobs = [Job(env_id, agent, 5000 + k) for k in range(episodes)]
+    times = {}
+    for workers in (1, 2):
+        start = time.perf_counter()
+        run_local(jobs, workers)
+        times[workers] = time.perf_counter() - start
+    return {"wall_s_1_worker": times[1], "wall_s_2_workers": times[2], "speedup_2_over_1": times[1] / times[2],
+            "episodes": episodes, "agent": agent, "env": env_id}

@@ -78,12 +78,16 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """Benchmarks of DESIGN section 10."""
-    from usan_gym.bench import bench_context, bench_env, bench_planner
+    from usan_gym.bench import bench_context, bench_env, bench_evaluate, bench_planner, bench_train
 
     if args.part == "planner":
         result = bench_planner()
     elif args.part == "context":
         result = bench_context()
+    elif args.part == "train":
+        result = bench_train(seconds=args.seconds)
+    elif args.part == "evaluate":
+        result = bench_evaluate()
     else:
         result = bench_env(_env_ids(args.envs or "usan/Hallway-v0"), seconds=args.seconds)
     if args.json or args.part != "env":
@@ -134,7 +138,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.set_defaults(func=cmd_evaluate)
 
     bench = sub.add_parser("bench", help="speed benchmarks")
-    bench.add_argument("part", choices=["env", "planner", "context"], help="what to measure")
+    bench.add_argument("part", choices=["env", "planner", "context", "train", "evaluate"], help="what to measure")
     bench.add_argument("--envs", default=None, help="env ids, comma separated, or 'all' (default Hallway)")
     bench.add_argument("--seconds", type=float, default=3.0, help="seconds per measurement")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
