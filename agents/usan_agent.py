@@ -34,7 +34,7 @@ from .formation import FormationClassifier, group_people
 from .localization import ObjectTracker, integrate_odometry
 from .planner import DWA_OBJECTIVES, DWA_WEIGHTS, PaccetPlanner, PlanRecord
 from .scene import Group, Scene, estimate_corridor, scan_to_points
-from .selector import ObjectiveSelector, SelectorConfig, load_selector_config
+from .selector import ObjectiveSelector, Selection, SelectorConfig, load_selector_config
 from .social_goals import group_join_pose, queue_axis, queue_join_point
 
 SCAN_FOV = np.radians(270.0)
@@ -271,8 +271,14 @@ class UsanAgent:
                 for i in np.flatnonzero(attended)]
 
     # ------------------------------------------------------------------ decision
-    def _scene(self, obs: Mapping[str, np.ndarray], group_ctx: Context | None, members: np.ndarray | None,
-               hallway: bool) -> tuple[Scene, np.ndarray | None]:
+    def _scene(self, obs: Mapping[str, np.ndarray], visual: Context, confidence: float, group_ctx: Context | None,
+               members: np.ndarray | None) -> tuple[Scene, np.ndarray | None, Selection]:
+        """The planner's scene, the social goal (robot frame) and the selected objectives.
+
+        The route-level detours follow the selection like the objectives do: round activity zones only
+        when ``activity_space`` is on, round O-spaces only when ``o_space`` is on, round a queue only in
+        the queue context; so a context the classifiers miss costs its social behaviour.
+        """
         scan = np.asarray(obs["scan"], dtype=np.float64)
         points = scan_to_points(scan, SCAN_FOV, SCAN_RANGE)
         goal = goal_point(obs["goal"])
@@ -290,17 +296,20 @@ class UsanAgent:
             if near_head <= th.join_goal_distance:
                 social = np.asarray(queue_join_point(members, goal), dtype=np.float64)
         social = self._social.update(social, self._odom)
+        selection = self.selector.select(visual, confidence, group_ctx, has_social_goal=social is not None)
+        on = set(selection.objectives)
         target = None if social is None else self._staged_target(social)
         zones = self._activity_zones(obs, people)
         queue = members if group_ctx is Context.QUEUE and social is None else None
-        route = goal if target is not None else detour(goal, zones, groups, queue, points)
+        route = goal if target is not None else detour(
+            goal, zones if "activity_space" in on else [], groups if "o_space" in on else [], queue, points)
         scene = Scene(
             scan_points=points, goal=target[:2] if target is not None else route,
             people_positions=people, people_velocities=velocities, social_goal=target,
             activity_zones=[z for z, _, _ in zones],
-            corridor=estimate_corridor(points, goal) if hallway else None, groups=groups,
+            corridor=estimate_corridor(points, goal) if "right_side" in on else None, groups=groups,
         )
-        return scene, social
+        return scene, social, selection
 
     def _staged_target(self, social: np.ndarray) -> np.ndarray:
         """The staging point in front of the social goal until reached, then the social goal itself."""
@@ -326,9 +335,7 @@ class UsanAgent:
         visual, confidence, probs = self._visual_context(observation)
         people, _ = tracked_people(observation)
         group_ctx, members, group_conf = self._group_context(people)
-        hallway = confidence >= self.config.thresholds.visual_confidence and visual is Context.HALLWAY
-        scene, social = self._scene(observation, group_ctx, members, hallway)
-        selection = self.selector.select(visual, confidence, group_ctx, has_social_goal=social is not None)
+        scene, social, selection = self._scene(observation, visual, confidence, group_ctx, members)
         action, plan = self._act(scene, velocity, selection.objectives, selection.weights, social)
         self._last = {
             "objectives": list(selection.objectives), "visual": selection.visual_context.value,
