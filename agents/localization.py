@@ -18,7 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from usan_gym.geometry import frame_to_world, world_to_frame, wrap_angle
+from usan_gym.geometry import column_to_bearing as geometry_column_to_bearing
+from usan_gym.geometry import frame_to_world, integrate_unicycle, world_to_frame
 from usan_gym.types import DETECTION_CLASSES
 
 #: Object classes localized by default (persons come from the laser people tracker instead).
@@ -51,23 +52,8 @@ LocalizedObject = tuple[str, np.ndarray, float]
 
 
 def column_to_bearing(u: np.ndarray, hfov_rad: float, principal_u: float = 0.5) -> np.ndarray:
-    """Bearing of a normalized image column for a pinhole camera.
-
-    ``f = 0.5 / tan(hfov / 2)`` (focal length in image widths), ``bearing = atan((c_u - u) / f)`` with the
-    principal point c_u (0.5 for an ideal camera): u = c_u gives 0, u = 0 (left edge) about +hfov / 2.
-    (The simulator's ``usan_gym.envs.tracking.column_to_bearing`` with c_u = 0.5, kept here because
-    agents do not import envs.)
-
-    Args:
-        u: Normalized columns in [0, 1], 0 = left edge, any shape.
-        hfov_rad: Horizontal field of view [rad].
-        principal_u: Principal point c_u, normalized column.
-
-    Returns:
-        Bearings [rad], positive to the left, same shape as ``u``.
-    """
-    f = 0.5 / math.tan(0.5 * hfov_rad)
-    return np.arctan((principal_u - np.asarray(u, dtype=np.float64)) / f)
+    """Pinhole bearing of normalized columns: :func:`usan_gym.geometry.column_to_bearing`."""
+    return geometry_column_to_bearing(u, hfov_rad, principal_u)
 
 
 def beam_angles(n_beams: int, scan_fov_rad: float) -> np.ndarray:
@@ -308,20 +294,8 @@ def localize_objects(detections: np.ndarray, mask: np.ndarray, scan: np.ndarray,
 
 
 def integrate_odometry(pose: np.ndarray, v: float, omega: float, dt: float) -> np.ndarray:
-    """Exact unicycle step of an odometry pose (x, y, yaw) at constant (v [m/s], omega [rad/s]) over dt [s].
-
-    ``omega ~ 0``: ``x += v dt cos(yaw)``, ``y += v dt sin(yaw)``; else with ``r = v / omega``:
-    ``x += r (sin(yaw + omega dt) - sin yaw)``, ``y -= r (cos(yaw + omega dt) - cos yaw)``;
-    ``yaw += omega dt`` wrapped to [-pi, pi).
-    """
-    x, y, yaw = (float(c) for c in pose)
-    if abs(omega) < 1e-9:
-        x, y = x + v * dt * math.cos(yaw), y + v * dt * math.sin(yaw)
-    else:
-        r = v / omega
-        end = yaw + omega * dt
-        x, y = x + r * (math.sin(end) - math.sin(yaw)), y - r * (math.cos(end) - math.cos(yaw))
-    return np.array([x, y, float(wrap_angle(yaw + omega * dt))])
+    """One odometry step: :func:`usan_gym.geometry.integrate_unicycle`."""
+    return integrate_unicycle(pose, v, omega, dt)
 
 
 @dataclass

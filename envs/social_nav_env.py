@@ -21,7 +21,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from usan_gym.geometry import world_to_frame, wrap_angle
+from usan_gym.geometry import integrate_unicycle, world_to_frame, wrap_angle
 from usan_gym.scenario import Scenario, load_scenario
 from usan_gym.types import OBSERVATION_KEYS, Context
 
@@ -37,17 +37,6 @@ DETECTION_COLUMNS = 6
 RENDER_SIZE = 480
 RENDER_MIN_PX_PER_M = 24.0
 PEOPLE_COLUMNS = 5
-
-
-def integrate_unicycle(pose: np.ndarray, v: float, omega: float, dt: float) -> np.ndarray:
-    """Exact unicycle motion over ``dt`` [s] at constant (v [m/s], omega [rad/s]); returns the new pose."""
-    x, y, yaw = pose
-    if abs(omega) < 1e-9:
-        x, y = x + v * dt * np.cos(yaw), y + v * dt * np.sin(yaw)
-    else:
-        r = v / omega
-        x, y = x + r * (np.sin(yaw + omega * dt) - np.sin(yaw)), y - r * (np.cos(yaw + omega * dt) - np.cos(yaw))
-    return np.array([x, y, float(wrap_angle(yaw + omega * dt))])
 
 
 class SocialNavEnv(gym.Env):

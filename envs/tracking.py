@@ -7,7 +7,7 @@ Both work on numpy ground truth only (the simulator fills the inputs):
   noise, random misses and track ids that survive short gaps.
 * :func:`detections_from_segmentation` stands in for the paper's YOLO-v3 and produces the
   ``detections`` / ``detections_mask`` observation from a PyBullet segmentation buffer.
-* :func:`column_to_bearing` converts a normalized image column to a bearing (pinhole camera).
+* the pinhole bearing of a detection's column is :func:`usan_gym.geometry.column_to_bearing`.
 
 Frames: the robot frame has x forward and y to the left; angles are in radians, positive
 counter-clockwise (to the left).
@@ -212,24 +212,6 @@ class PeopleTracker:
 
 
 # -------------------------------------------------------------------------------- camera detections
-
-
-def column_to_bearing(u: np.ndarray, hfov_rad: float) -> np.ndarray:
-    """Bearing of a normalized image column for a pinhole camera.
-
-    ``f = 0.5 / tan(hfov / 2)`` (focal length in image widths) and ``bearing = atan((0.5 - u) / f)``,
-    so u = 0.5 (image centre) is 0 and u = 0 (left edge) is +hfov/2.
-
-    Args:
-        u: Normalized columns in [0, 1] (0 = left edge), any shape.
-        hfov_rad: Horizontal field of view [rad].
-
-    Returns:
-        Bearings [rad], positive to the left, same shape as ``u``.
-
-    """
-    f = 0.5 / np.tan(0.5 * hfov_rad)
-    return np.arctan((0.5 - np.asarray(u, dtype=np.float64)) / f)
 
 
 def detection_scores(pixels: np.ndarray, image_pixels: int) -> np.ndarray:

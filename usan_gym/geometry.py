@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -116,3 +118,38 @@ def segments_intersect(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.nd
     d1, d2 = cross(q0, q1, p0), cross(q0, q1, p1)
     d3, d4 = cross(p0, p1, q0), cross(p0, p1, q1)
     return ((d1 * d2) <= 0) & ((d3 * d4) <= 0) & ~((d1 == 0) & (d2 == 0) & (d3 == 0) & (d4 == 0))
+
+
+def integrate_unicycle(pose: np.ndarray, v: float, omega: float, dt: float) -> np.ndarray:
+    """Exact unicycle motion of a pose (x, y, yaw) over ``dt`` [s] at constant (v [m/s], omega [rad/s]).
+
+    ``omega ~ 0``: ``x += v dt cos(yaw)``, ``y += v dt sin(yaw)``; else with ``r = v / omega``:
+    ``x += r (sin(yaw + omega dt) - sin yaw)``, ``y -= r (cos(yaw + omega dt) - cos yaw)``;
+    ``yaw += omega dt`` wrapped to [-pi, pi). Used by the env (the robot) and the agents (odometry).
+    """
+    x, y, yaw = (float(c) for c in pose)
+    if abs(omega) < 1e-9:
+        x, y = x + v * dt * math.cos(yaw), y + v * dt * math.sin(yaw)
+    else:
+        r = v / omega
+        end = yaw + omega * dt
+        x, y = x + r * (math.sin(end) - math.sin(yaw)), y - r * (math.cos(end) - math.cos(yaw))
+    return np.array([x, y, float(wrap_angle(yaw + omega * dt))])
+
+
+def column_to_bearing(u: np.ndarray, hfov_rad: float, principal_u: float = 0.5) -> np.ndarray:
+    """Bearing of a normalized image column for a pinhole camera looking along +x.
+
+    ``f = 0.5 / tan(hfov / 2)`` (focal length in image widths), ``bearing = atan((c_u - u) / f)`` with the
+    principal point ``c_u`` (0.5 for an ideal camera): u = c_u gives 0, u = 0 (left edge) +hfov / 2.
+
+    Args:
+        u: Normalized columns in [0, 1], 0 = left edge, any shape.
+        hfov_rad: Horizontal field of view [rad].
+        principal_u: Principal point ``c_u``, normalized column.
+
+    Returns:
+        Bearings [rad], positive to the left, same shape as ``u``.
+    """
+    f = 0.5 / math.tan(0.5 * hfov_rad)
+    return np.arctan((principal_u - np.asarray(u, dtype=np.float64)) / f)

@@ -8,11 +8,11 @@ import pytest
 from usan_gym.envs.tracking import (
     MAX_TRACK_GAP,
     PeopleTracker,
-    column_to_bearing,
     detection_scores,
     detections_from_segmentation,
     line_of_sight,
 )
+from usan_gym.geometry import column_to_bearing
 from usan_gym.scenario import DetectionConfig, TrackerConfig
 
 EXACT = TrackerConfig(max_people=4, range_max=8.0, fov=270.0, position_noise_std=0.0,
