@@ -20,23 +20,21 @@ def rotation(yaw: float) -> np.ndarray:
 
 def world_to_frame(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """Express world points (..., 2) in the frame of ``pose`` = (x, y, yaw)."""
-    d = np.asarray(points, dtype=np.float64) - pose[:2]
-    c, s = np.cos(pose[2]), np.sin(pose[2])
-    return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    # (x', y') = R(-yaw) (p - t), as one matrix product on row vectors
+    return (np.asarray(points, dtype=np.float64) - pose[:2]) @ np.array([[c, -s], [s, c]])
 
 
 def frame_to_world(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """Inverse of :func:`world_to_frame`."""
-    p = np.asarray(points, dtype=np.float64)
-    c, s = np.cos(pose[2]), np.sin(pose[2])
-    return np.stack([c * p[..., 0] - s * p[..., 1], s * p[..., 0] + c * p[..., 1]], axis=-1) + pose[:2]
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    return np.asarray(points, dtype=np.float64) @ np.array([[c, s], [-s, c]]) + pose[:2]
 
 
 def rotate_vectors(vectors: np.ndarray, yaw: float) -> np.ndarray:
     """Rotate vectors (..., 2) by ``yaw`` [rad] (no translation)."""
-    v = np.asarray(vectors, dtype=np.float64)
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.stack([c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1]], axis=-1)
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.asarray(vectors, dtype=np.float64) @ np.array([[c, s], [-s, c]])
 
 
 def box_corners(center: np.ndarray, size: np.ndarray, yaw: float) -> np.ndarray:
