@@ -274,11 +274,6 @@ def queue_at_machine(builder: _Builder, machine: int, members: int, spacing: flo
     return queue
 
 
-def queue_polyline(layout_machine_face: np.ndarray, members: np.ndarray) -> np.ndarray:
-    """The line a newcomer must not cross: machine face, then every member, head first (n + 1, 2)."""
-    return np.vstack([layout_machine_face[None], members])
-
-
 def _path_cuts_queue(start: np.ndarray, goal: np.ndarray, queue: Queue, positions: np.ndarray) -> bool:
     line = positions[queue.members]
     p0, p1 = line[:-1], line[1:]
@@ -311,7 +306,7 @@ def build_hallway(p: HallwayLayout, rng: np.random.Generator, appearance: Appear
     for _ in range(p.walkers.sample(rng)):
         ahead = min(HALLWAY_START_X + p.walker_start.sample(rng), length - 0.5)
         start = o + [ahead, p.walker_lateral.sample(rng) * width / 2]
-        b.walker(start, np.array([o + [0.4, start[1] - o[1]]]), b.appearance and rng.uniform(0.8, 1.2))
+        b.walker(start, np.array([o + [0.4, start[1] - o[1]]]), rng.uniform(0.8, 1.2))
     return b, {"length": length, "width": width}
 
 

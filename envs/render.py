@@ -21,6 +21,7 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from usan_gym.envs.layout import Box, Layout
+from usan_gym.envs.metrics import queue_tail_goal
 from usan_gym.envs.state import WorldState
 from usan_gym.types import Context
 
@@ -163,9 +164,7 @@ def queue_tail(positions: np.ndarray, active: np.ndarray, members: list[int], se
     idx = np.asarray(members, dtype=int)
     idx = idx[(idx >= 0) & (idx < len(active))]
     idx = idx[np.asarray(active, dtype=bool)[idx]]
-    if idx.size == 0:
-        return np.asarray(service_point, dtype=np.float64)[:2].copy()
-    return np.asarray(positions, dtype=np.float64)[idx[-1]] + spacing * np.asarray(axis, dtype=np.float64)
+    return queue_tail_goal(np.asarray(positions, dtype=np.float64)[idx], axis, spacing, service_point)
 
 
 class TopDownRenderer:

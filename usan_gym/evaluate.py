@@ -159,6 +159,16 @@ def markdown_table(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _save_figure(fig: Any, path: Path) -> Path:
+    """Lay out, write (PNG, 110 dpi) and close a matplotlib figure."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def plot_trajectories(records: Sequence[EpisodeRecord], out: Path) -> list[Path]:
     """Per env: the top-down view at the end of the first episode of each agent, side by side."""
     import matplotlib
@@ -176,11 +186,7 @@ def plot_trajectories(records: Sequence[EpisodeRecord], out: Path) -> list[Path]
             ax.imshow(r.final_view)
             ax.set_title(f"{env_id}  {r.agent}  seed {r.seed}: {r.outcome}", fontsize=9)
             ax.axis("off")
-        fig.tight_layout()
-        path = out / f"trajectories_{env_id.split('/')[1]}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
+        paths.append(_save_figure(fig, out / f"trajectories_{env_id.split('/')[1]}.png"))
     return paths
 
 
@@ -223,11 +229,7 @@ def plot_timelines(records: Sequence[EpisodeRecord], out: Path) -> list[Path]:
             axes[2].set_ylabel("p(context)")
             axes[2].legend(fontsize=7, loc="upper right")
         axes[-1].set_xlabel("time [s]")
-        fig.tight_layout()
-        path = out / f"timeline_{r.env_id.split('/')[1]}_{r.agent}_seed{r.seed}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
+        paths.append(_save_figure(fig, out / f"timeline_{r.env_id.split('/')[1]}_{r.agent}_seed{r.seed}.png"))
     return paths
 
 
