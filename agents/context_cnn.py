@@ -282,7 +282,7 @@ def train_context(train_images: np.ndarray, train_labels: np.ndarray, val_images
                   lr: float = 1e-3, patience: int = 8, fc: Sequence[int] = DEFAULT_FC, dropout: float = 0.25,
                   augmentation: Augmentation | None = Augmentation(), max_steps: int | None = None,
                   max_seconds: float | None = None, on_best: Callable[[ContextCNN, dict[str, Any]], None] | None = None,
-                  threads: int = 2, progress: bool = False) -> TrainResult:
+                  threads: int = 2, lr_patience: int = 0, progress: bool = False) -> TrainResult:
     """Train a :class:`ContextCNN` on uint8 images (N, S, S, 3) with labels in CLASS_NAMES order.
 
     Args:
@@ -303,6 +303,8 @@ def train_context(train_images: np.ndarray, train_labels: np.ndarray, val_images
         on_best: Called with (model, meta) whenever the validation accuracy improves (e.g. to save a
             checkpoint, so that a stopped run keeps its best epoch).
         threads: ``torch.set_num_threads`` for the run.
+        lr_patience: Halve the learning rate after this many epochs without a better validation
+            accuracy (counted from the last improvement or halving); 0 = constant rate.
         progress: Show tqdm bars.
 
     Returns:
@@ -323,7 +325,7 @@ def train_context(train_images: np.ndarray, train_labels: np.ndarray, val_images
     model = ContextCNN(size, fc=fc, dropout=dropout, mean=mean, std=std)
     optim = torch.optim.Adam(model.parameters(), lr=lr)
     x_all, y_all = torch.from_numpy(train_images), torch.from_numpy(train_labels)
-    best_acc, best_state, best_epoch, stale, steps = -1.0, None, 0, 0, 0
+    best_acc, best_state, best_epoch, stale, steps, lr_stale = -1.0, None, 0, 0, 0, 0
     t_start = time.perf_counter()
     history: list[dict[str, float]] = []
     bar = tqdm(range(1, epochs + 1), desc="train-context", unit="epoch", disable=not progress)
@@ -349,16 +351,20 @@ def train_context(train_images: np.ndarray, train_labels: np.ndarray, val_images
                 break
         val_acc = float(np.mean(predict_labels(model, val_images) == val_labels))
         history.append({"epoch": epoch, "loss": loss_sum / total, "train_accuracy": correct / total,
-                        "val_accuracy": val_acc})
+                        "val_accuracy": val_acc, "lr": optim.param_groups[0]["lr"]})
         bar.set_postfix(loss=f"{loss_sum / total:.3f}", val=f"{val_acc:.3f}")
         if val_acc > best_acc:
-            best_acc, best_epoch, stale = val_acc, epoch, 0
+            best_acc, best_epoch, stale, lr_stale = val_acc, epoch, 0, 0
             best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
             if on_best is not None:
                 on_best(model, _meta(model, history, best_epoch, seed, batch_size, lr, patience, augmentation, mean,
                                      std, dropout, time.perf_counter() - t_start))
         else:
-            stale += 1
+            stale, lr_stale = stale + 1, lr_stale + 1
+            if lr_patience and lr_stale >= lr_patience:  # a plateau: smaller steps (ReduceLROnPlateau)
+                lr_stale = 0
+                for group in optim.param_groups:
+                    group["lr"] *= 0.5
         over_time = max_seconds is not None and time.perf_counter() - t_start > max_seconds
         if stale >= patience or over_time or (max_steps is not None and steps >= max_steps):
             break

@@ -9,6 +9,7 @@ import pytest
 
 from usan_gym.image_dataset import (
     CLASS_NAMES,
+    MIN_LANDMARK_FRACTION,
     SHIFTED_APPEARANCE,
     SOURCE_SCENARIOS,
     SPLITS,
@@ -17,6 +18,7 @@ from usan_gym.image_dataset import (
     reset_seed,
     save_dataset,
     scenario_overrides,
+    shows_class,
     source_quotas,
 )
 
@@ -37,6 +39,47 @@ def test_counts_shapes_and_manifest(tiny: object) -> None:
     # Several worlds per class (variety), and images are not blank.
     assert len(np.unique(ds.seeds)) >= 8
     assert ds.images.reshape(24, -1).std(axis=1).min() > 1.0
+
+
+def test_half_the_images_are_route_views(tiny: object) -> None:
+    route = sum(n // 2 for quota in source_quotas(6).values() for n in quota.values())
+    assert tiny.manifest["views"] == {"landmark": 24 - route, "route": route} and route >= 8
+
+
+def test_visible_label_rule() -> None:
+    seen, faint = MIN_LANDMARK_FRACTION, 0.5 * MIN_LANDMARK_FRACTION
+    shares = np.array([[seen, 0.0], [faint, 0.0], [0.0, seen], [0.0, 0.0], [seen, seen]])
+    np.testing.assert_array_equal(shows_class("art_gallery", shares), [True, False, False, False, True])
+    np.testing.assert_array_equal(shows_class("vending_machine", shares), [False, False, True, False, True])
+    np.testing.assert_array_equal(shows_class("hallway", shares), [False, True, False, True, False])
+    np.testing.assert_array_equal(shows_class("other", shares), shows_class("hallway", shares))
+
+
+def test_every_image_shows_its_class(tiny: object) -> None:
+    """Re-render each pose's segmentation: galleries and vending areas show their landmark, others none."""
+    from usan_gym.envs.social_nav_env import SocialNavEnv
+    from usan_gym.image_dataset import LANDMARK_INDEX, scenario_overrides
+
+    ds = tiny
+    for i in np.linspace(0, len(ds) - 1, 8).astype(int):
+        env = SocialNavEnv(SOURCE_SCENARIOS[ds.sources[i]], observe=["velocity"],
+                           scenario_overrides=scenario_overrides("train", 16))
+        try:
+            env.reset(seed=int(ds.seeds[i]))
+            pose = ds.poses[i].astype(np.float64)
+            env.world.set_robot_pose(pose)
+            _, seg = env.world.camera_image(pose, segmentation=True)
+            ids = seg[(seg >= 0) & (seg < len(env.world.body_class))]
+            classes = env.world.body_class[ids]
+        finally:
+            env.close()
+        share = {c: np.count_nonzero(classes == k) / seg.size for c, k in LANDMARK_INDEX.items()}
+        cls = CLASS_NAMES[ds.labels[i]]
+        # Camera height / pitch were jittered at generation, so allow a margin around the threshold.
+        if cls in share:
+            assert share[cls] > 0.3 * MIN_LANDMARK_FRACTION, (i, cls, share)
+        else:
+            assert max(share.values()) < 3 * MIN_LANDMARK_FRACTION, (i, cls, share)
 
 
 def test_generation_is_deterministic(tiny: object) -> None:

@@ -9,6 +9,14 @@ at random poses inside a region of the wanted class, facing into the room:
 * ``hallway``: along the corridor, either way, with at least 3 m of corridor ahead, +-20 deg;
 * ``other``: towards a random point of the room at least 2.5 m away.
 
+Half of every class's images (:data:`ROUTE_SHARE`) are *route views* instead: a random position of the
+region with a uniformly random yaw and at least :data:`ROUTE_FREE_AHEAD` of free floor ahead, which is
+what the robot's camera sees while it drives through a room (oblique artworks, machines at the side).
+Every view then has to show its class (the visible-label rule, checked on the segmentation buffer):
+a gallery / vending view keeps only when its own landmark covers at least
+:data:`MIN_LANDMARK_FRACTION` of the image, and a hallway / "other" view only when no artwork or
+machine does; a bare wall is the same picture in every room and would be label noise.
+
 Candidate positions keep 0.4 m from every obstacle face and 1 m from every person, and no person
 stands within 0.45 m of the line of sight to a landmark (a spectator or a queue must not hide the
 artwork or machine that defines the class, else the label is not visible in the image). The camera's
@@ -38,7 +46,8 @@ On-disk format (a folder):
 * ``manifest.json``: ``format`` ("usan-gym-images"), ``generator_version``, ``split``, ``size``,
   ``seed``, ``per_class``, ``classes``, ``counts`` (class -> images), ``sources`` (scenario names),
   ``source_counts`` (scenario -> class -> images), ``seeds`` ({"min", "max", "resets"}),
-  ``poses_per_reset``, ``appearance`` (the overrides used, {} for the defaults).
+  ``poses_per_reset``, ``views`` ({"landmark", "route"}: images of each kind), ``appearance`` (the
+  overrides used, {} for the defaults).
 
 Only :func:`generate_images` needs the simulator (imported lazily); :func:`load_dataset` is numpy only.
 """
@@ -53,10 +62,10 @@ from typing import Any
 
 import numpy as np
 
-from usan_gym.geometry import point_segment_distance, points_in_polygon
-from usan_gym.types import VISUAL_CONTEXTS, Context
+from usan_gym.geometry import point_segment_distance, points_in_polygon, segments_intersect
+from usan_gym.types import DETECTION_CLASSES, VISUAL_CONTEXTS, Context
 
-GENERATOR_VERSION = 3
+GENERATOR_VERSION = 4
 FORMAT = "usan-gym-images"
 SPLITS: tuple[str, ...] = ("train", "val", "test", "shifted")
 CLASS_NAMES: tuple[str, ...] = tuple(c.value for c in VISUAL_CONTEXTS)
@@ -85,6 +94,8 @@ SOURCE_SCENARIOS: tuple[str, ...] = ("hallway", "art_gallery", "vending_machine"
 CAMERA_JITTER: dict[str, float] = {"mount_height_jitter": 0.15, "pitch_jitter": 8.0}
 
 LANDMARKS: dict[str, str] = {"art_gallery": "artwork", "vending_machine": "vending_machine"}
+#: Class -> detection class index of its landmark in ``World.body_class`` (0 artwork, 1 vending machine).
+LANDMARK_INDEX: dict[str, int] = {cls: DETECTION_CLASSES.index(kind) for cls, kind in LANDMARKS.items()}
 OBSTACLE_CLEARANCE = 0.4  # [m] camera position to any obstacle face
 PERSON_CLEARANCE = 1.0  # [m] camera position to any person centre (a closer person fills the view)
 SIGHT_CLEARANCE = 0.45  # [m] person centre to the line of sight towards a landmark
@@ -94,6 +105,11 @@ LANDMARK_LATERAL = 2.0  # [m] +- along the landmark's wall
 MIN_LOOK_DISTANCE = 2.5  # [m] "other": to the look-at point
 LOOK_AHEAD = 3.0  # [m] hallway: free corridor ahead of the camera
 CANDIDATES = 96
+ROUTE_SHARE = 0.5  # share of the images that are route views
+ROUTE_FREE_AHEAD = 2.5  # [m] route views: free floor in front of the camera (no wall filling the view)
+MIN_LANDMARK_FRACTION = 0.02  # share of the image pixels a landmark needs to count as seen
+ROUTE_OVERSAMPLE = 3  # route poses rendered per wanted image (the visible-label rule rejects some)
+VIEWS: tuple[str, ...] = ("landmark", "route")
 
 
 @dataclass(frozen=True)
@@ -244,20 +260,45 @@ def _room_candidates(layout: Any, cls: str, rng: np.random.Generator) -> tuple[n
     return positions[far], targets[far]
 
 
-def sample_poses(layout: Any, cls: str, people_xy: np.ndarray, rng: np.random.Generator, n: int) -> np.ndarray:
+def _route_candidates(layout: Any, cls: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray] | None:
+    """Candidate positions (m, 2) anywhere in the class's regions, each looking a random way (look-at (m, 2)).
+
+    Only candidates with :data:`ROUTE_FREE_AHEAD` of free floor ahead (no obstacle face crossed) are kept.
+    """
+    polygons = [r.polygon for r in layout.regions if r.context.value == cls]
+    if not polygons:
+        return None
+    positions = _points_in_regions(polygons, rng, CANDIDATES)
+    heading = rng.uniform(-np.pi, np.pi, CANDIDATES)
+    direction = np.stack([np.cos(heading), np.sin(heading)], axis=1)
+    ahead = positions + ROUTE_FREE_AHEAD * direction
+    segments = np.asarray(layout.obstacle_segments(), dtype=np.float64).reshape(-1, 2, 2)
+    free = ~np.any(segments_intersect(positions[:, None], ahead[:, None], segments[None, :, 0], segments[None, :, 1]),
+                   axis=1) if len(segments) else np.ones(CANDIDATES, dtype=bool)
+    return positions[free], (positions + 5.0 * direction)[free]
+
+
+def sample_poses(layout: Any, cls: str, people_xy: np.ndarray, rng: np.random.Generator, n: int,
+                 view: str = "landmark") -> np.ndarray:
     """Up to ``n`` camera poses (k, 3) = (x [m], y [m], yaw [rad]) of class ``cls`` in ``layout``.
 
-    Candidates come from :func:`_landmark_candidates` (galleries, vending areas) or
-    :func:`_room_candidates` (hallways, other rooms); those whose visual context is ``cls`` and that
-    keep the clearances are kept; yaw = bearing to the look-at point + U(-20, 20) deg.
+    ``view="landmark"``: candidates from :func:`_landmark_candidates` (galleries, vending areas) or
+    :func:`_room_candidates` (hallways, other rooms); ``view="route"``: from :func:`_route_candidates`.
+    Those whose visual context is ``cls`` and that keep the clearances are kept; yaw = bearing to the
+    look-at point + U(-20, 20) deg.
     """
-    make = _landmark_candidates if cls in LANDMARKS else _room_candidates
+    if view not in VIEWS:
+        raise ValueError(f"view must be one of {list(VIEWS)}, got {view!r}")
+    if view == "route":
+        make = _route_candidates
+    else:
+        make = _landmark_candidates if cls in LANDMARKS else _room_candidates
     found = make(layout, cls, rng)
     if found is None:
         return np.zeros((0, 3))
     positions, targets = found
     ok = (visual_contexts(layout, positions) == cls) & _clear(layout, positions, people_xy)
-    if cls in LANDMARKS and len(people_xy):
+    if cls in LANDMARKS and view == "landmark" and len(people_xy):
         ok &= _sight_clear(positions, targets, people_xy)
     positions, targets = positions[ok][:n], targets[ok][:n]
     d = targets - positions
@@ -275,16 +316,49 @@ def scenario_overrides(split: str, size: int) -> dict[str, Any]:
     return overrides
 
 
-def _render(env: Any, poses: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Images (k, S, S, 3) uint8 at ``poses``, each with its own camera height and pitch."""
+def _render(env: Any, poses: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Render ``poses``, each with its own camera height and pitch.
+
+    Returns:
+        Images (k, S, S, 3) uint8 and the share of each image's pixels (k, 2) covered by artworks
+        (column 0) and vending machines (column 1).
+    """
     world, cam = env.world, env.scenario.sensors.camera
-    images = []
+    images, shares = [], []
     for pose in poses:  # one render call per pose: PyBullet renders one view at a time
         world.camera_height = cam.mount_height + rng.uniform(-1, 1) * cam.mount_height_jitter
         world.camera_pitch = np.radians(cam.pitch + rng.uniform(-1, 1) * cam.pitch_jitter)
         world.set_robot_pose(pose)
-        images.append(world.camera_image(pose, segmentation=False)[0])
-    return np.stack(images) if images else np.zeros((0, cam.height, cam.width, 3), np.uint8)
+        rgb, seg = world.camera_image(pose, segmentation=True)
+        ids = seg[(seg >= 0) & (seg < len(world.body_class))]
+        cls = world.body_class[ids]
+        shares.append([np.count_nonzero(cls == k) / seg.size for k in range(len(LANDMARK_INDEX))])
+        images.append(rgb)
+    if not images:
+        return np.zeros((0, cam.height, cam.width, 3), np.uint8), np.zeros((0, len(LANDMARK_INDEX)))
+    return np.stack(images), np.asarray(shares, dtype=np.float64)
+
+
+def shows_class(cls: str, landmark_shares: np.ndarray) -> np.ndarray:
+    """Bool (k,): the visible-label rule for images of ``cls`` with landmark pixel shares (k, 2).
+
+    A gallery / vending image needs its own landmark on at least :data:`MIN_LANDMARK_FRACTION` of the
+    pixels; a hallway / "other" image needs every landmark below it.
+    """
+    seen = np.asarray(landmark_shares, dtype=np.float64).reshape(-1, len(LANDMARK_INDEX)) >= MIN_LANDMARK_FRACTION
+    if cls in LANDMARK_INDEX:
+        return seen[:, LANDMARK_INDEX[cls]]
+    return ~seen.any(axis=1)
+
+
+def _route_start(quota: int) -> int:
+    """Index of the first route view in a quota: landmark views first, then floor(ROUTE_SHARE * quota) route views."""
+    return quota - int(np.floor(ROUTE_SHARE * quota))
+
+
+def _view_of(done: int, quota: int) -> str:
+    """View kind of the next image of a class quota after ``done`` images."""
+    return "route" if done >= _route_start(quota) else "landmark"
 
 
 def generate_images(split: str, per_class: int, size: int = 64, seed: int = 0, poses_per_reset: int = 4,
@@ -316,6 +390,7 @@ def generate_images(split: str, per_class: int, size: int = 64, seed: int = 0, p
     parts: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
     source_counts: dict[str, dict[str, int]] = {}
     seeds_used: list[int] = []
+    views = dict.fromkeys(VIEWS, 0)
     bar = tqdm(total=per_class * len(CLASS_NAMES), desc=f"images {split}", unit="img", disable=not progress)
     overrides = scenario_overrides(split, size)
     for scenario, quota in quotas.items():
@@ -337,16 +412,23 @@ def generate_images(split: str, per_class: int, size: int = 64, seed: int = 0, p
                     want = min(remaining.get(cls, 0), poses_per_reset)
                     if want == 0:
                         continue
-                    poses = sample_poses(env.layout, cls, people, rng, want)
+                    done = quota[cls] - remaining[cls]
+                    view = _view_of(done, quota[cls])
+                    if view == "landmark":  # do not run past the switch to route views
+                        want = min(want, _route_start(quota[cls]) - done)
+                    drawn = want * (ROUTE_OVERSAMPLE if view == "route" else 1)
+                    poses = sample_poses(env.layout, cls, people, rng, drawn, view=view)
                     labels = np.array([CLASS_NAMES.index(env.layout.visual_context_at(q[:2]).value)
                                        for q in poses], dtype=np.int64)
                     if np.any(labels != CLASS_NAMES.index(cls)):
                         raise ValueError(f"pose sampler left the {cls} region in {scenario} (seed {rs})")
-                    images = _render(env, poses, rng)
-                    parts.append((images, labels, np.full(len(poses), rs, np.int64), poses.astype(np.float32),
-                                  np.full(len(poses), src, np.int64)))
-                    remaining[cls] -= len(poses)
-                    bar.update(len(poses))
+                    images, shares = _render(env, poses, rng)
+                    keep = np.flatnonzero(shows_class(cls, shares))[:want]
+                    parts.append((images[keep], labels[keep], np.full(len(keep), rs, np.int64),
+                                  poses[keep].astype(np.float32), np.full(len(keep), src, np.int64)))
+                    views[view] += len(keep)
+                    remaining[cls] -= len(keep)
+                    bar.update(len(keep))
         finally:
             env.close()
         source_counts[scenario] = dict(quota)
@@ -365,6 +447,7 @@ def generate_images(split: str, per_class: int, size: int = 64, seed: int = 0, p
         "source_counts": source_counts,
         "seeds": {"min": int(min(seeds_used)), "max": int(max(seeds_used)), "resets": len(seeds_used)},
         "poses_per_reset": int(poses_per_reset),
+        "views": views,
         "appearance": dict(SHIFTED_APPEARANCE) if split == "shifted" else {},
     }
     return ImageDataset(images, labels, seeds, poses, sources, manifest)

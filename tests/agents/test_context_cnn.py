@@ -105,6 +105,16 @@ def test_training_lowers_the_loss_and_is_seeded(tiny_data: object) -> None:
     assert len(short.history) == 1
 
 
+def test_learning_rate_halves_on_a_plateau(tiny_data: object) -> None:
+    ds = tiny_data
+    # lr 1e-12: the weights do not move, so val accuracy never improves after epoch 1.
+    kw = dict(epochs=5, seed=0, batch_size=16, lr=1e-12, patience=100, dropout=0.0, augmentation=None)
+    plateau = train_context(ds.images, ds.labels, ds.images, ds.labels, lr_patience=2, **kw)
+    assert [h["lr"] for h in plateau.history] == [1e-12, 1e-12, 1e-12, 5e-13, 5e-13]
+    constant = train_context(ds.images, ds.labels, ds.images, ds.labels, lr_patience=0, **kw)
+    assert {h["lr"] for h in constant.history} == {1e-12}
+
+
 def test_checkpoint_round_trip_and_errors(tmp_path: Path) -> None:
     torch.manual_seed(1)
     net = ContextCNN(32, mean=(0.4, 0.5, 0.6), std=(0.2, 0.25, 0.3)).eval()

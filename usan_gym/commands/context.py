@@ -59,6 +59,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     train.add_argument("--batch-size", type=int, default=64)
     train.add_argument("--lr", type=float, default=1e-3)
     train.add_argument("--patience", type=int, default=8, help="early-stopping patience [epochs]")
+    train.add_argument("--lr-patience", type=int, default=3,
+                       help="halve the learning rate after this many epochs without a better val accuracy (0 = off)")
     train.add_argument("--dropout", type=float, default=0.25)
     train.add_argument("--color-jitter", type=float, default=0.2,
                        help="brightness and contrast jitter (0 = the paper's geometric augmentation only)")
@@ -104,11 +106,13 @@ def cmd_train_context(args: argparse.Namespace) -> int:
     aug = Augmentation(brightness=args.color_jitter, contrast=args.color_jitter)
     result = train_context(train.images, train.labels, val.images, val.labels, epochs=args.epochs, seed=args.seed,
                            batch_size=args.batch_size, lr=args.lr, patience=args.patience, dropout=args.dropout,
-                           augmentation=aug, progress=True, on_best=lambda m, meta: save_checkpoint(m, meta, args.out),
+                           augmentation=aug, progress=True, lr_patience=args.lr_patience,
+                           on_best=lambda m, meta: save_checkpoint(m, meta, args.out),
                            max_seconds=None if args.max_minutes is None else 60.0 * args.max_minutes)
     wall = time.perf_counter() - t0
     meta = result.meta
     meta["train_wall_clock_s"] = round(wall, 1)
+    meta["lr_patience"] = args.lr_patience
     meta["data"] = {"train": str(train_dir), "val": str(val_dir), "train_size": len(train), "val_size": len(val)}
     meta["metrics"]["val"] = evaluate(result.model, val.images, val.labels)
     out = save_checkpoint(result.model, meta, args.out)
