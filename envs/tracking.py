@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from usan_gym.geometry import rotate_vectors, segments_intersect, world_to_frame
+from usan_gym.geometry import rotate_vectors, world_to_frame
 from usan_gym.scenario import DetectionConfig, TrackerConfig
 
 #: A track survives this many consecutive observe calls without a detection [steps].
@@ -43,8 +43,10 @@ def _as_segments(wall_segments: np.ndarray) -> np.ndarray:
 def line_of_sight(origin: np.ndarray, targets: np.ndarray, wall_segments: np.ndarray) -> np.ndarray:
     """Which targets are not hidden behind a wall as seen from ``origin``.
 
-    A target is hidden when the segment origin -> target crosses (or touches) any wall segment,
-    tested with :func:`usan_gym.geometry.segments_intersect` broadcast over (P, S).
+    A target is hidden when the segment origin -> target crosses (or touches) any wall segment: the
+    orientation test of :func:`usan_gym.geometry.segments_intersect`, written with everything relative
+    to the origin so that the (P, S) cross products are three matrix products: with sight vectors d,
+    wall ends q0, q1 and e = q1 - q0, ``d x q0``, ``d x q1``, ``q0 x e`` and ``e x d + q0 x e``.
 
     Args:
         origin: (2,) viewpoint [m].
@@ -60,7 +62,15 @@ def line_of_sight(origin: np.ndarray, targets: np.ndarray, wall_segments: np.nda
     if len(pts) == 0 or len(seg) == 0:
         return np.ones(len(pts), dtype=bool)
     o = np.asarray(origin, dtype=np.float64)[:2]
-    crosses = segments_intersect(o[None, None, :], pts[:, None, :], seg[None, :, 0], seg[None, :, 1])
+    q0, q1 = seg[:, 0] - o, seg[:, 1] - o
+    e = q1 - q0
+    d = pts - o
+    # a x b = a_x b_y - a_y b_x = a @ (b_y, -b_x): one product per wall point set.
+    d3 = d @ np.stack([q0[:, 1], -q0[:, 0]])  # (P, S) d x q0: side of the sight line q0 is on
+    d4 = d @ np.stack([q1[:, 1], -q1[:, 0]])  # (P, S) d x q1
+    d1 = q0[:, 0] * e[:, 1] - q0[:, 1] * e[:, 0]  # (S,) side of the wall line the origin is on
+    d2 = d @ np.stack([-e[:, 1], e[:, 0]]) + d1  # (P, S) side of the wall line the target is on
+    crosses = ((d1 * d2) <= 0) & ((d3 * d4) <= 0) & ~((d1 == 0) & (d2 == 0) & (d3 == 0) & (d4 == 0))
     return ~np.any(crosses, axis=1)
 
 
@@ -90,11 +100,20 @@ def visible_people(
 
     """
     pose = np.asarray(robot_pose, dtype=np.float64)
-    rel = world_to_frame(np.asarray(positions, dtype=np.float64).reshape(-1, 2), pose)
+    pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+    return _visible(pose, pos, world_to_frame(pos, pose), active, wall_segments, range_max, fov)
+
+
+def _visible(pose: np.ndarray, positions: np.ndarray, rel: np.ndarray, active: np.ndarray,
+             wall_segments: np.ndarray, range_max: float, fov: float) -> np.ndarray:
+    """:func:`visible_people` given the robot-frame positions ``rel`` (P, 2); sight lines only where needed."""
     dist = np.hypot(rel[:, 0], rel[:, 1])
     bearing = np.arctan2(rel[:, 1], rel[:, 0])
-    in_view = (dist <= range_max) & (np.abs(bearing) <= 0.5 * fov)
-    return np.asarray(active, dtype=bool) & in_view & line_of_sight(pose[:2], positions, wall_segments)
+    visible = np.asarray(active, dtype=bool) & (dist <= range_max) & (np.abs(bearing) <= 0.5 * fov)
+    candidates = np.flatnonzero(visible)
+    if len(candidates):
+        visible[candidates] = line_of_sight(pose[:2], positions[candidates], wall_segments)
+    return visible
 
 
 class PeopleTracker:
@@ -187,9 +206,10 @@ class PeopleTracker:
         count = len(pos)
         self._resize(count)
 
-        visible = visible_people(pose, pos, active, wall_segments, cfg.range_max, self.fov)
+        rel = world_to_frame(pos, pose)
+        visible = _visible(pose, pos, rel, active, wall_segments, cfg.range_max, self.fov)
         detected = visible & (self._rng.random(count) >= cfg.miss_prob)
-        rel = world_to_frame(pos, pose) + self._rng.normal(0.0, cfg.position_noise_std, (count, 2))
+        rel = rel + self._rng.normal(0.0, cfg.position_noise_std, (count, 2))
         rel_vel = rotate_vectors(vel, -pose[2]) + self._rng.normal(0.0, cfg.velocity_noise_std, (count, 2))
         self._update_tracks(detected)
         return self._rows(detected, rel, rel_vel)

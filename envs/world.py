@@ -12,6 +12,7 @@ import shutil
 import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
+from operator import itemgetter
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +31,7 @@ LEG_OFFSET = 0.11
 TEXTURE_SIZE = 64
 ROBOT_BODY_HEIGHT = 0.24
 ROBOT_BASE_Z = 0.14
+_HIT_FRACTION = itemgetter(2)  # rayTestBatch hit tuple -> hit fraction along the ray
 
 
 @dataclass
@@ -272,8 +274,9 @@ class World:
         """Laser ranges (N,) [m] from the robot centre, one ``rayTestBatch``; no return reads range_max."""
         cfg = self.laser_config
         froms, tos = self._beam_segments(pose)
-        hits = p.rayTestBatch(froms.tolist(), tos.tolist(), physicsClientId=self.client)
-        fraction = np.array([h[2] for h in hits], dtype=np.float64)
+        # numpy arrays go through PyBullet's buffer path: faster than lists and no tolist() copies.
+        hits = p.rayTestBatch(froms, tos, physicsClientId=self.client)
+        fraction = np.fromiter(map(_HIT_FRACTION, hits), dtype=np.float64, count=len(hits))
         start_r = self._beam_start
         ranges = start_r + fraction * (cfg.range_max - start_r)
         if cfg.noise_std > 0:
@@ -321,14 +324,14 @@ class World:
         view = p.computeViewMatrix(eye, [eye[0] + c, eye[1] + s, eye[2] - np.tan(self.camera_pitch)], [0, 0, 1],
                                    physicsClientId=self.client)
         light = self.lighting
-        froms_list, tos_list = froms.tolist(), tos.tolist()
+        froms, tos = froms.copy(), tos.copy()
 
         def call() -> None:
             p.getCameraImage(cam.width, cam.height, view, self._projection, lightDirection=list(light.direction),
                              lightColor=list(light.color), lightAmbientCoeff=light.ambient,
                              lightDiffuseCoeff=light.diffuse, lightSpecularCoeff=0.05, shadow=0,
                              renderer=p.ER_TINY_RENDERER, physicsClientId=self.client)
-            p.rayTestBatch(froms_list, tos_list, physicsClientId=self.client)
+            p.rayTestBatch(froms, tos, physicsClientId=self.client)
 
         return call
 

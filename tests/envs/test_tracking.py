@@ -12,7 +12,7 @@ from usan_gym.envs.tracking import (
     detections_from_segmentation,
     line_of_sight,
 )
-from usan_gym.geometry import column_to_bearing
+from usan_gym.geometry import column_to_bearing, segments_intersect
 from usan_gym.scenario import DetectionConfig, TrackerConfig
 
 EXACT = TrackerConfig(max_people=4, range_max=8.0, fov=270.0, position_noise_std=0.0,
@@ -98,6 +98,18 @@ def test_line_of_sight_broadcast():
     clear = line_of_sight(np.zeros(2), np.array([[2.0, 0.0], [0.0, 6.0], [-2.0, 0.0], [0.5, 0.5]]), walls)
     assert clear.tolist() == [False, False, True, True]
     assert line_of_sight(np.zeros(2), np.zeros((0, 2)), walls).shape == (0,)
+
+
+def test_line_of_sight_matches_the_generic_segment_test():
+    """The matrix-product form agrees with segments_intersect on random scenes (walls on a 0.5 m grid
+    make collinear and touching cases common)."""
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        origin = rng.integers(-8, 8, 2) * 0.5
+        targets = rng.integers(-8, 8, (12, 2)) * 0.5
+        walls = rng.integers(-8, 8, (10, 2, 2)) * 0.5
+        hidden = segments_intersect(origin[None, None], targets[:, None], walls[None, :, 0], walls[None, :, 1])
+        np.testing.assert_array_equal(line_of_sight(origin, targets, walls), ~hidden.any(axis=1))
 
 
 def test_sorted_by_distance_and_k_cap():
