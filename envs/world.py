@@ -115,6 +115,7 @@ class World:
         self.static_id = -1
         self.person_ids: list[int] = []
         self.body_class = np.full(1, -1, dtype=np.int64)
+        self.box_body_ids = np.zeros(0, dtype=np.int64)
         self.person_body_set: set[int] = set()
         self.lighting = Lighting((0.3, 0.3, 1.0), (1, 1, 1), 0.6, 0.5)
         self.camera_height = camera.mount_height
@@ -142,11 +143,13 @@ class World:
         classes: dict[int, int] = {}
         texture_cache: dict[str, int] = {}
         self.static_id = self._make_static_mesh(layout)
+        box_bodies = []
         for i, box in enumerate(layout.boxes):
             half = [s / 2 for s in box.size]
             vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=list(box.color), physicsClientId=c)
             quat = p.getQuaternionFromEuler([0, 0, box.yaw])
             body = p.createMultiBody(0, -1, vis, list(box.center), quat, physicsClientId=c)
+            box_bodies.append(body)
             if box.texture is not None:
                 tex = self._texture(box.texture, rng, f"b{i}", texture_cache)
                 # Textures are tinted by the colour: keep the base colour light so the pattern shows.
@@ -154,6 +157,7 @@ class World:
                     np.asarray(box.color[:3]) * 0.5 + 0.5, 0, 1), 1.0], physicsClientId=c)
             if box.kind in DETECTION_CLASSES:
                 classes[body] = DETECTION_CLASSES.index(box.kind)
+        self.box_body_ids = np.asarray(box_bodies, dtype=np.int64)  # body id of each layout box, in order
         self.robot_id = self._make_robot()
         self.person_ids = [self._make_person(spec.color_seed) for spec in layout.people]
         for pid in self.person_ids:

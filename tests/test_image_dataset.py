@@ -9,7 +9,7 @@ import pytest
 
 from usan_gym.image_dataset import (
     CLASS_NAMES,
-    MIN_LANDMARK_FRACTION,
+    MIN_VISIBLE_FRACTION,
     SHIFTED_APPEARANCE,
     SOURCE_SCENARIOS,
     SPLITS,
@@ -47,21 +47,23 @@ def test_half_the_images_are_route_views(tiny: object) -> None:
 
 
 def test_visible_label_rule() -> None:
-    seen, faint = MIN_LANDMARK_FRACTION, 0.5 * MIN_LANDMARK_FRACTION
-    shares = np.array([[seen, 0.0], [faint, 0.0], [0.0, seen], [0.0, 0.0], [seen, seen]])
-    np.testing.assert_array_equal(shows_class("art_gallery", shares), [True, False, False, False, True])
-    np.testing.assert_array_equal(shows_class("vending_machine", shares), [False, False, True, False, True])
-    np.testing.assert_array_equal(shows_class("hallway", shares), [False, True, False, True, False])
-    np.testing.assert_array_equal(shows_class("other", shares), shows_class("hallway", shares))
+    seen, faint = MIN_VISIBLE_FRACTION, 0.5 * MIN_VISIBLE_FRACTION
+    # columns: artwork, vending machine, room furniture
+    shares = np.array([[seen, 0, 0], [faint, 0, 0], [0, seen, 0], [0, 0, 0], [seen, seen, 0], [0, 0, seen],
+                       [faint, faint, faint]])
+    np.testing.assert_array_equal(shows_class("art_gallery", shares), [1, 0, 0, 0, 0, 0, 0])
+    np.testing.assert_array_equal(shows_class("vending_machine", shares), [0, 0, 1, 0, 0, 0, 0])
+    np.testing.assert_array_equal(shows_class("hallway", shares), [0, 1, 0, 1, 0, 0, 1])
+    np.testing.assert_array_equal(shows_class("other", shares), [0, 0, 0, 0, 0, 1, 0])
 
 
 def test_every_image_shows_its_class(tiny: object) -> None:
-    """Re-render each pose's segmentation: galleries and vending areas show their landmark, others none."""
+    """Re-render each pose's segmentation: each image shows its class's content and no other class's."""
     from usan_gym.envs.social_nav_env import SocialNavEnv
-    from usan_gym.image_dataset import LANDMARK_INDEX, scenario_overrides
+    from usan_gym.image_dataset import CONTENT_INDEX, _content_table, scenario_overrides
 
     ds = tiny
-    for i in np.linspace(0, len(ds) - 1, 8).astype(int):
+    for i in np.linspace(0, len(ds) - 1, 12).astype(int):
         env = SocialNavEnv(SOURCE_SCENARIOS[ds.sources[i]], observe=["velocity"],
                            scenario_overrides=scenario_overrides("train", 16))
         try:
@@ -69,17 +71,16 @@ def test_every_image_shows_its_class(tiny: object) -> None:
             pose = ds.poses[i].astype(np.float64)
             env.world.set_robot_pose(pose)
             _, seg = env.world.camera_image(pose, segmentation=True)
-            ids = seg[(seg >= 0) & (seg < len(env.world.body_class))]
-            classes = env.world.body_class[ids]
+            content = _content_table(env.layout, env.world)
+            share = np.bincount(content[seg[(seg >= 0) & (seg < len(content))]] + 1, minlength=4)[1:] / seg.size
         finally:
             env.close()
-        share = {c: np.count_nonzero(classes == k) / seg.size for c, k in LANDMARK_INDEX.items()}
         cls = CLASS_NAMES[ds.labels[i]]
+        own = CONTENT_INDEX.get(cls)
         # Camera height / pitch were jittered at generation, so allow a margin around the threshold.
-        if cls in share:
-            assert share[cls] > 0.3 * MIN_LANDMARK_FRACTION, (i, cls, share)
-        else:
-            assert max(share.values()) < 3 * MIN_LANDMARK_FRACTION, (i, cls, share)
+        if own is not None:
+            assert share[own] > 0.3 * MIN_VISIBLE_FRACTION, (i, cls, share)
+        assert np.delete(share, [] if own is None else [own]).max() < 3 * MIN_VISIBLE_FRACTION, (i, cls, share)
 
 
 def test_generation_is_deterministic(tiny: object) -> None:
@@ -162,3 +163,24 @@ def test_dataset_images_command(tmp_path: Path, capsys: pytest.CaptureFixture[st
     ds = load_dataset(tmp_path / "val")
     assert len(ds) == 8 and ds.manifest["split"] == "val" and ds.seeds.min() >= 10**9
     assert "wrote 8 images" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("scenario", ["art_gallery", "other"])
+def test_content_table_maps_boxes_to_their_class_content(scenario: str) -> None:
+    from usan_gym.envs.social_nav_env import SocialNavEnv
+    from usan_gym.image_dataset import _content_table
+
+    env = SocialNavEnv(scenario, observe=["velocity"])
+    try:
+        env.reset(seed=0)
+        table = _content_table(env.layout, env.world)
+        expected = {"artwork": 0, "vending_machine": 1, "wall": -1, "floor": -1}
+        seen = set()
+        for body, box in zip(env.world.box_body_ids, env.layout.boxes, strict=True):
+            want = expected.get(box.kind, -1 if box.name in ("frame", "door") else 2)
+            assert table[body] == want, (box.kind, box.name)
+            seen.add(int(want))
+        assert table[env.world.robot_id] == -1 and all(table[i] == -1 for i in env.world.person_ids if i < len(table))
+    finally:
+        env.close()
+    assert {0, 2} & seen == ({0} if scenario == "art_gallery" else {2})

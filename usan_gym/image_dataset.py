@@ -6,16 +6,20 @@ at random poses inside a region of the wanted class, facing into the room:
 
 * ``art_gallery`` / ``vending_machine``: towards one of the region's artworks / machines (the class's
   landmark), from 1.2-4.0 m in front of it, with +-20 deg of yaw jitter (it stays in the 60 deg view);
-* ``hallway``: along the corridor, either way, with at least 3 m of corridor ahead, +-20 deg;
+* ``hallway``: along the corridor, either way, from its central half (across), with at least 3 m of
+  corridor ahead, +-10 deg (close to a side wall a corridor view is mostly wall);
 * ``other``: towards a random point of the room at least 2.5 m away.
 
 Half of every class's images (:data:`ROUTE_SHARE`) are *route views* instead: a random position of the
 region with a uniformly random yaw and at least :data:`ROUTE_FREE_AHEAD` of free floor ahead, which is
 what the robot's camera sees while it drives through a room (oblique artworks, machines at the side).
-Every view then has to show its class (the visible-label rule, checked on the segmentation buffer):
-a gallery / vending view keeps only when its own landmark covers at least
-:data:`MIN_LANDMARK_FRACTION` of the image, and a hallway / "other" view only when no artwork or
-machine does; a bare wall is the same picture in every room and would be label noise.
+Every view then has to show its class (the visible-label rule, :func:`shows_class`, checked on the
+segmentation buffer): a gallery / vending view keeps only when its own landmark covers at least
+:data:`MIN_VISIBLE_FRACTION` of the image, an "other" view only when room furniture (anything of kind
+``furniture`` but picture frames and doors: kitchen, living and dining pieces, lobby benches) does, and
+no view shows a landmark or room furniture of another class that much (a hallway shows neither). A bare
+wall is the same picture in every room and would be label noise, as a photo of a kitchen that shows
+no kitchen would be.
 
 Candidate positions keep 0.4 m from every obstacle face and 1 m from every person, and no person
 stands within 0.45 m of the line of sight to a landmark (a spectator or a queue must not hide the
@@ -65,7 +69,7 @@ import numpy as np
 from usan_gym.geometry import point_segment_distance, points_in_polygon, segments_intersect
 from usan_gym.types import DETECTION_CLASSES, VISUAL_CONTEXTS, Context
 
-GENERATOR_VERSION = 4
+GENERATOR_VERSION = 5
 FORMAT = "usan-gym-images"
 SPLITS: tuple[str, ...] = ("train", "val", "test", "shifted")
 CLASS_NAMES: tuple[str, ...] = tuple(c.value for c in VISUAL_CONTEXTS)
@@ -94,8 +98,11 @@ SOURCE_SCENARIOS: tuple[str, ...] = ("hallway", "art_gallery", "vending_machine"
 CAMERA_JITTER: dict[str, float] = {"mount_height_jitter": 0.15, "pitch_jitter": 8.0}
 
 LANDMARKS: dict[str, str] = {"art_gallery": "artwork", "vending_machine": "vending_machine"}
-#: Class -> detection class index of its landmark in ``World.body_class`` (0 artwork, 1 vending machine).
-LANDMARK_INDEX: dict[str, int] = {cls: DETECTION_CLASSES.index(kind) for cls, kind in LANDMARKS.items()}
+#: Class -> column of its defining content in the pixel shares of :func:`_render`:
+#: 0 artwork, 1 vending machine (the detection classes), 2 room furniture.
+CONTENT_INDEX: dict[str, int] = {**{cls: DETECTION_CLASSES.index(kind) for cls, kind in LANDMARKS.items()},
+                                 "other": 2}
+CONTENTS = 3
 OBSTACLE_CLEARANCE = 0.4  # [m] camera position to any obstacle face
 PERSON_CLEARANCE = 1.0  # [m] camera position to any person centre (a closer person fills the view)
 SIGHT_CLEARANCE = 0.45  # [m] person centre to the line of sight towards a landmark
@@ -107,8 +114,11 @@ LOOK_AHEAD = 3.0  # [m] hallway: free corridor ahead of the camera
 CANDIDATES = 96
 ROUTE_SHARE = 0.5  # share of the images that are route views
 ROUTE_FREE_AHEAD = 2.5  # [m] route views: free floor in front of the camera (no wall filling the view)
-MIN_LANDMARK_FRACTION = 0.02  # share of the image pixels a landmark needs to count as seen
-ROUTE_OVERSAMPLE = 3  # route poses rendered per wanted image (the visible-label rule rejects some)
+MIN_VISIBLE_FRACTION = 0.04  # share of the image pixels a landmark / room furniture needs to count as seen
+NOT_ROOM_FURNITURE: tuple[str, ...] = ("frame", "door")  # furniture-kind boxes that belong to any room
+HALLWAY_YAW_JITTER = np.radians(10.0)  # [rad]
+ROUTE_OVERSAMPLE = 3  # route poses rendered per wanted image (the visible-label rule rejects some; 2 for
+# landmark views)
 VIEWS: tuple[str, ...] = ("landmark", "route")
 
 
@@ -202,10 +212,19 @@ def _sight_clear(positions: np.ndarray, targets: np.ndarray, people_xy: np.ndarr
     return d.min(axis=0) >= SIGHT_CLEARANCE
 
 
-def _points_in_regions(polygons: list[np.ndarray], rng: np.random.Generator, m: int) -> np.ndarray:
-    """(m, 2) points drawn uniformly in the bounding boxes of randomly chosen region polygons [m]."""
+def _points_in_regions(polygons: list[np.ndarray], rng: np.random.Generator, m: int,
+                       across: float = 1.0) -> np.ndarray:
+    """(m, 2) points drawn uniformly in the bounding boxes of randomly chosen region polygons [m].
+
+    ``across`` < 1 keeps to the central ``across`` share of each box's shorter side (corridors).
+    """
     lo = np.array([p.min(axis=0) for p in polygons])
     hi = np.array([p.max(axis=0) for p in polygons])
+    if across < 1.0:
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        short = half == half.min(axis=1, keepdims=True)
+        half = np.where(short, across * half, half)
+        lo, hi = mid - half, mid + half
     pick = rng.integers(len(polygons), size=m)
     return rng.uniform(lo[pick], hi[pick])
 
@@ -242,8 +261,9 @@ def _room_candidates(layout: Any, cls: str, rng: np.random.Generator) -> tuple[n
     polygons = [r.polygon for r in layout.regions if r.context.value == cls]
     if not polygons:
         return None
-    positions = _points_in_regions(polygons, rng, CANDIDATES)
-    if cls == Context.HALLWAY.value:
+    hallway = cls == Context.HALLWAY.value
+    positions = _points_in_regions(polygons, rng, CANDIDATES, across=0.5 if hallway else 1.0)
+    if hallway:
         ext = np.array([p.max(axis=0) - p.min(axis=0) for p in polygons])
         along_x = ext[:, 0] >= ext[:, 1]
         # Axis of the region each candidate falls in (the first hallway polygon containing it).
@@ -302,7 +322,8 @@ def sample_poses(layout: Any, cls: str, people_xy: np.ndarray, rng: np.random.Ge
         ok &= _sight_clear(positions, targets, people_xy)
     positions, targets = positions[ok][:n], targets[ok][:n]
     d = targets - positions
-    yaw = np.arctan2(d[:, 1], d[:, 0]) + rng.uniform(-YAW_JITTER, YAW_JITTER, len(positions))
+    jitter = HALLWAY_YAW_JITTER if view == "landmark" and cls == Context.HALLWAY.value else YAW_JITTER
+    yaw = np.arctan2(d[:, 1], d[:, 0]) + rng.uniform(-jitter, jitter, len(positions))
     yaw = (yaw + np.pi) % (2 * np.pi) - np.pi
     return np.concatenate([positions, yaw[:, None]], axis=1)
 
@@ -320,35 +341,48 @@ def _render(env: Any, poses: np.ndarray, rng: np.random.Generator) -> tuple[np.n
     """Render ``poses``, each with its own camera height and pitch.
 
     Returns:
-        Images (k, S, S, 3) uint8 and the share of each image's pixels (k, 2) covered by artworks
-        (column 0) and vending machines (column 1).
+        Images (k, S, S, 3) uint8 and the share of each image's pixels (k, 3) covered by artworks,
+        vending machines and room furniture (columns as :data:`CONTENT_INDEX`).
     """
     world, cam = env.world, env.scenario.sensors.camera
+    content = _content_table(env.layout, world)
     images, shares = [], []
     for pose in poses:  # one render call per pose: PyBullet renders one view at a time
         world.camera_height = cam.mount_height + rng.uniform(-1, 1) * cam.mount_height_jitter
         world.camera_pitch = np.radians(cam.pitch + rng.uniform(-1, 1) * cam.pitch_jitter)
         world.set_robot_pose(pose)
         rgb, seg = world.camera_image(pose, segmentation=True)
-        ids = seg[(seg >= 0) & (seg < len(world.body_class))]
-        cls = world.body_class[ids]
-        shares.append([np.count_nonzero(cls == k) / seg.size for k in range(len(LANDMARK_INDEX))])
+        ids = seg[(seg >= 0) & (seg < len(content))]
+        shares.append(np.bincount(content[ids] + 1, minlength=CONTENTS + 1)[1:] / seg.size)
         images.append(rgb)
     if not images:
-        return np.zeros((0, cam.height, cam.width, 3), np.uint8), np.zeros((0, len(LANDMARK_INDEX)))
+        return np.zeros((0, cam.height, cam.width, 3), np.uint8), np.zeros((0, CONTENTS))
     return np.stack(images), np.asarray(shares, dtype=np.float64)
 
 
-def shows_class(cls: str, landmark_shares: np.ndarray) -> np.ndarray:
-    """Bool (k,): the visible-label rule for images of ``cls`` with landmark pixel shares (k, 2).
+def _content_table(layout: Any, world: Any) -> np.ndarray:
+    """Body id -> content column (0 artwork, 1 vending machine, 2 room furniture, -1 none) of a built world."""
+    n = int(max(len(world.body_class), world.box_body_ids.max(initial=-1) + 1))
+    table = np.full(n, -1, dtype=np.int64)
+    for body, box in zip(world.box_body_ids, layout.boxes, strict=True):
+        if box.kind in LANDMARKS.values():
+            table[body] = DETECTION_CLASSES.index(box.kind)
+        elif box.kind == "furniture" and box.name not in NOT_ROOM_FURNITURE:
+            table[body] = CONTENT_INDEX["other"]
+    return table
 
-    A gallery / vending image needs its own landmark on at least :data:`MIN_LANDMARK_FRACTION` of the
-    pixels; a hallway / "other" image needs every landmark below it.
+
+def shows_class(cls: str, content_shares: np.ndarray) -> np.ndarray:
+    """Bool (k,): the visible-label rule for images of ``cls`` with content pixel shares (k, 3).
+
+    Content covering at least :data:`MIN_VISIBLE_FRACTION` of the pixels is seen. An image shows
+    ``cls`` when it sees the class's own content (none for a hallway) and no other class's.
     """
-    seen = np.asarray(landmark_shares, dtype=np.float64).reshape(-1, len(LANDMARK_INDEX)) >= MIN_LANDMARK_FRACTION
-    if cls in LANDMARK_INDEX:
-        return seen[:, LANDMARK_INDEX[cls]]
-    return ~seen.any(axis=1)
+    seen = np.asarray(content_shares, dtype=np.float64).reshape(-1, CONTENTS) >= MIN_VISIBLE_FRACTION
+    own = CONTENT_INDEX.get(cls)
+    others = [k for k in range(CONTENTS) if k != own]
+    ok = ~seen[:, others].any(axis=1)
+    return ok & seen[:, own] if own is not None else ok
 
 
 def _route_start(quota: int) -> int:
@@ -416,7 +450,7 @@ def generate_images(split: str, per_class: int, size: int = 64, seed: int = 0, p
                     view = _view_of(done, quota[cls])
                     if view == "landmark":  # do not run past the switch to route views
                         want = min(want, _route_start(quota[cls]) - done)
-                    drawn = want * (ROUTE_OVERSAMPLE if view == "route" else 1)
+                    drawn = want * (ROUTE_OVERSAMPLE if view == "route" else 2)
                     poses = sample_poses(env.layout, cls, people, rng, drawn, view=view)
                     labels = np.array([CLASS_NAMES.index(env.layout.visual_context_at(q[:2]).value)
                                        for q in poses], dtype=np.int64)
