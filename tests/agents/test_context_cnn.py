@@ -251,3 +251,15 @@ def test_train_and_eval_commands(tiny_data: object, tmp_path: Path, capsys: pyte
     text = capsys.readouterr().out
     assert "Precision" in text and "accuracy" in text and "vending_machine" in text
     assert 0 < cnn_inference_ms(32, repeats=3) < 1000
+
+
+def test_measure_flicker_on_a_short_drive() -> None:
+    from usan_gym.commands.context import measure_flicker
+
+    out = measure_flicker(steps=30, seed=0, windows=(1, 5))
+    assert out["steps"] == 30 and out["seconds"] == pytest.approx(30 * 0.1)
+    assert set(out["recall_raw"]) <= set(CLASS_NAMES) and out["recall_raw"]
+    assert all(0.0 <= r <= 1.0 for r in out["recall_raw"].values())
+    # Window 1 is no smoothing: the same labels as the raw CNN.
+    assert out["smoothed"]["1"]["flicker_per_min"] == out["flicker_raw_per_min"]
+    assert out["smoothed"]["1"]["accuracy"] == out["accuracy_raw"]

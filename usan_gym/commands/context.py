@@ -238,7 +238,8 @@ def measure_flicker(steps: int = 1000, seed: int = 0, windows: tuple[int, ...] =
 
     Returns:
         {"steps", "seconds", "seed", "episodes", "flicker_raw_per_min", "flicker_truth_per_min",
-        "accuracy_raw", "smoothed": {window: {"flicker_per_min", "accuracy"}}}.
+        "accuracy_raw", "recall_raw": {class: share of its frames labelled right} (classes the drive
+        visits), "smoothed": {window: {"flicker_per_min", "accuracy"}}}.
     """
     import gymnasium as gym
     from tqdm import tqdm
@@ -278,4 +279,5 @@ def measure_flicker(steps: int = 1000, seed: int = 0, windows: tuple[int, ...] =
         "steps": int(len(p)), "seconds": float(len(p) * dt), "seed": int(seed), "episodes": len(episode_starts) + 1,
         "flicker_raw_per_min": flicker_per_minute(raw, dt), "flicker_truth_per_min": flicker_per_minute(y, dt),
         "accuracy_raw": float(np.mean(raw == y)), "smoothed": smoothed,
+        "recall_raw": {CLASS_NAMES[c]: float(np.mean(raw[y == c] == c)) for c in np.unique(y)},
     }
