@@ -212,14 +212,17 @@ class Layout:
         if self._region_edges is None:
             edges = [polygon_edges(r.polygon) for r in self.regions]
             owner = [np.full(len(e), i) for i, e in enumerate(edges)]
-            self._region_edges = (np.concatenate(edges) if edges else np.zeros((0, 2, 2)),
+            e = np.concatenate(edges) if edges else np.zeros((0, 2, 2))
+            (x0, y0), (x1, y1) = e[:, 0].T, e[:, 1].T
+            with np.errstate(divide="ignore", invalid="ignore"):
+                slope = (x1 - x0) / (y1 - y0)  # dx/dy per edge; inf/nan on horizontal edges, never crossed
+            self._region_edges = (np.stack([x0, y0, y1, slope]),
                                   np.concatenate(owner) if owner else np.zeros(0, dtype=int))
-        edges, owner = self._region_edges
+        (x0, y0, y1, slope), owner = self._region_edges
         x, y = float(point[0]), float(point[1])
-        (x0, y0), (x1, y1) = edges[:, 0].T, edges[:, 1].T
         crosses = (y0 > y) != (y1 > y)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            hit = crosses & (x < x0 + (y - y0) * (x1 - x0) / (y1 - y0))
+        with np.errstate(invalid="ignore"):
+            hit = crosses & (x < x0 + (y - y0) * slope)
         return np.bincount(owner[hit], minlength=len(self.regions)) % 2 == 1
 
     def context_at(self, point: np.ndarray) -> Context:

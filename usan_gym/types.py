@@ -114,5 +114,6 @@ class RobotLimits:
         self, v_cmd: float, omega_cmd: float, v: float, omega: float
     ) -> tuple[float, float]:
         """Velocity actually reached after one period when commanding (v_cmd, omega_cmd) from (v, omega)."""
-        v_lo, v_hi, w_lo, w_hi = self.dynamic_window(v, omega)
-        return float(np.clip(v_cmd, v_lo, v_hi)), float(np.clip(omega_cmd, w_lo, w_hi))
+        v_lo, v_hi, w_lo, w_hi = self.dynamic_window(float(v), float(omega))
+        # Scalar min/max: np.clip costs microseconds per scalar call, and this runs every env step.
+        return min(max(float(v_cmd), v_lo), v_hi), min(max(float(omega_cmd), w_lo), w_hi)
