@@ -484,29 +484,40 @@ def flicker_per_minute(labels: np.ndarray, dt: float) -> float:
 class ContextClassifier:
     """Per-frame visual context with a rolling mean of the probabilities (for the agent).
 
+    The reported label can also be held: it changes only once another class has led the rolling mean
+    for ``hold`` frames in a row (1 = the mean's argmax every frame), which keeps a room's label
+    across the few frames of a bare wall or a doorway.
+
     Args:
         model: A trained :class:`ContextCNN`.
         window: Frames N averaged (1 = no smoothing).
         classes: Class names of the model's outputs.
+        hold: Frames a new leading class must persist before the label switches (>= 1).
     """
 
-    def __init__(self, model: ContextCNN, window: int = 5, classes: Sequence[str] = CLASS_NAMES) -> None:
-        if window < 1:
-            raise ValueError(f"window must be at least 1, got {window}")
+    def __init__(self, model: ContextCNN, window: int = 5, classes: Sequence[str] = CLASS_NAMES,
+                 hold: int = 1) -> None:
+        if window < 1 or hold < 1:
+            raise ValueError(f"window and hold must be at least 1, got {window}, {hold}")
         self.model = model.eval()
         self.window = int(window)
+        self.hold = int(hold)
         self.classes = tuple(Context(c) for c in classes)
         self._history: deque[np.ndarray] = deque(maxlen=self.window)
+        self._label: int | None = None
+        self._challenger: tuple[int, int] = (-1, 0)  # (class, frames it has led)
 
     @classmethod
-    def pretrained(cls, window: int = 5, path: str | Path | None = None) -> ContextClassifier:
+    def pretrained(cls, window: int = 5, path: str | Path | None = None, hold: int = 1) -> ContextClassifier:
         """The shipped model (``usan_gym/agents/models/context_cnn.pt``) or the checkpoint at ``path``."""
         model, meta = load_checkpoint(default_model_path() if path is None else path)
-        return cls(model, window=window, classes=meta["classes"])
+        return cls(model, window=window, classes=meta["classes"], hold=hold)
 
     def reset(self) -> None:
-        """Forget past frames (call at every episode start)."""
+        """Forget past frames and the held label (call at every episode start)."""
         self._history.clear()
+        self._label = None
+        self._challenger = (-1, 0)
 
     def probabilities(self, image: np.ndarray) -> np.ndarray:
         """Unsmoothed class probabilities (C,) of one uint8 image (H, W, 3), resized when needed."""
@@ -517,10 +528,26 @@ class ContextClassifier:
         return self.model.predict_proba(x)[0].numpy().astype(np.float64)
 
     def predict(self, image: np.ndarray) -> tuple[Context, np.ndarray]:
-        """Context and smoothed probabilities (C,) = mean of the last ``window`` frames' probabilities."""
+        """Context (held, see the class docstring) and smoothed probabilities (C,).
+
+        The probabilities are the mean of the last ``window`` frames'.
+        """
         self._history.append(self.probabilities(image))
         probs = np.mean(np.stack(self._history), axis=0)
-        return self.classes[int(np.argmax(probs))], probs
+        return self.classes[self._held(int(np.argmax(probs)))], probs
+
+    def _held(self, leader: int) -> int:
+        """Advance the label hold with this frame's leading class; returns the label to report."""
+        if self._label is None or leader == self._label:
+            self._label, self._challenger = leader, (-1, 0)
+            return leader
+        cls, frames = self._challenger
+        frames = frames + 1 if cls == leader else 1
+        if frames >= self.hold:
+            self._label, self._challenger = leader, (-1, 0)
+        else:
+            self._challenger = (leader, frames)
+        return self._label
 
 
 def count_parameters(model: nn.Module) -> int:

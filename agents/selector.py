@@ -46,10 +46,12 @@ class PerceptionRates:
     Attributes:
         cnn_every: Run the CNN every N control steps (the context changes slowly).
         smoothing_window: Rolling-mean window over the CNN's class probabilities [frames].
+        label_hold: CNN frames a new leading class must persist before the visual context switches.
     """
 
     cnn_every: int = 2
     smoothing_window: int = 5
+    label_hold: int = 1
 
 
 @dataclass(frozen=True)

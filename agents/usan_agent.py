@@ -196,7 +196,9 @@ class UsanAgent:
         if context_classifier is None and context_source == "perceived":
             from .context_cnn import ContextClassifier
 
-            context_classifier = ContextClassifier.pretrained(window=self.config.perception.smoothing_window)
+            perception = self.config.perception
+            context_classifier = ContextClassifier.pretrained(window=perception.smoothing_window,
+                                                              hold=perception.label_hold)
         self.context_classifier = context_classifier
         self.formation = formation_classifier or FormationClassifier.pretrained()
         self.objects = ObjectTracker(dt=self.limits.dt)

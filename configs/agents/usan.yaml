@@ -28,3 +28,4 @@ thresholds:
 perception:
   cnn_every: 2               # run the CNN every N control steps (context changes slowly)
   smoothing_window: 5        # rolling mean of the CNN's class probabilities [frames]
+  label_hold: 3              # CNN frames a new room label must lead before the context switches

@@ -263,3 +263,33 @@ def test_measure_flicker_on_a_short_drive() -> None:
     # Window 1 is no smoothing: the same labels as the raw CNN.
     assert out["smoothed"]["1"]["flicker_per_min"] == out["flicker_raw_per_min"]
     assert out["smoothed"]["1"]["accuracy"] == out["accuracy_raw"]
+
+
+class _Scripted(nn.Module):
+    """A stand-in network whose output probabilities follow a fixed script, one row per call."""
+
+    input_size = 8
+
+    def __init__(self, rows: list[list[float]]) -> None:
+        super().__init__()
+        self.rows = [torch.tensor([r], dtype=torch.float32) for r in rows]
+
+    def predict_proba(self, x: torch.Tensor) -> torch.Tensor:
+        return self.rows.pop(0)
+
+
+def test_label_hold_needs_a_persistent_new_leader() -> None:
+    a, b = [0.9, 0.1, 0.0, 0.0], [0.1, 0.9, 0.0, 0.0]
+    script = [a, a, b, b, a, b, b, b, b]
+    image = np.zeros((8, 8, 3), np.uint8)
+    labels = {}
+    for hold in (1, 3):
+        clf = ContextClassifier(_Scripted(list(script)), window=1, hold=hold)
+        labels[hold] = [clf.predict(image)[0] for _ in script]
+    g, h = Context.ART_GALLERY, Context.HALLWAY
+    assert labels[1] == [g, g, h, h, g, h, h, h, h]  # hold 1: the argmax every frame
+    assert labels[3] == [g, g, g, g, g, g, g, h, h]  # two-frame blips are ignored; three in a row switch
+    clf = ContextClassifier(_Scripted([b]), window=1, hold=3)
+    assert clf.predict(image)[0] == h  # the first frame sets the label without waiting
+    with pytest.raises(ValueError, match="hold"):
+        ContextClassifier(_Scripted([]), hold=0)
