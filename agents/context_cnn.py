@@ -481,12 +481,43 @@ def flicker_per_minute(labels: np.ndarray, dt: float) -> float:
     return float(np.count_nonzero(y[1:] != y[:-1]) / (len(y) * dt / 60.0))
 
 
+class LabelHold:
+    """A label that switches only once another class has led for ``hold`` updates in a row.
+
+    ``hold = 1`` reports every update's leader. The first update sets the label without waiting.
+    """
+
+    def __init__(self, hold: int = 1) -> None:
+        if hold < 1:
+            raise ValueError(f"hold must be at least 1, got {hold}")
+        self.hold = int(hold)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the label (episode start)."""
+        self._label: int | None = None
+        self._challenger: tuple[int, int] = (-1, 0)  # (class, updates it has led)
+
+    def update(self, leader: int) -> int:
+        """Advance with this update's leading class; returns the label to report."""
+        if self._label is None or leader == self._label:
+            self._label, self._challenger = leader, (-1, 0)
+            return leader
+        cls, count = self._challenger
+        count = count + 1 if cls == leader else 1
+        if count >= self.hold:
+            self._label, self._challenger = leader, (-1, 0)
+        else:
+            self._challenger = (leader, count)
+        return self._label
+
+
 class ContextClassifier:
     """Per-frame visual context with a rolling mean of the probabilities (for the agent).
 
-    The reported label can also be held: it changes only once another class has led the rolling mean
-    for ``hold`` frames in a row (1 = the mean's argmax every frame), which keeps a room's label
-    across the few frames of a bare wall or a doorway.
+    The reported label can also be held (:class:`LabelHold`): it changes only once another class has
+    led the rolling mean for ``hold`` frames in a row (1 = the mean's argmax every frame), which keeps
+    a room's label across the few frames of a bare wall or a doorway.
 
     Args:
         model: A trained :class:`ContextCNN`.
@@ -497,15 +528,13 @@ class ContextClassifier:
 
     def __init__(self, model: ContextCNN, window: int = 5, classes: Sequence[str] = CLASS_NAMES,
                  hold: int = 1) -> None:
-        if window < 1 or hold < 1:
-            raise ValueError(f"window and hold must be at least 1, got {window}, {hold}")
+        if window < 1:
+            raise ValueError(f"window must be at least 1, got {window}")
         self.model = model.eval()
         self.window = int(window)
-        self.hold = int(hold)
+        self.label_hold = LabelHold(hold)
         self.classes = tuple(Context(c) for c in classes)
         self._history: deque[np.ndarray] = deque(maxlen=self.window)
-        self._label: int | None = None
-        self._challenger: tuple[int, int] = (-1, 0)  # (class, frames it has led)
 
     @classmethod
     def pretrained(cls, window: int = 5, path: str | Path | None = None, hold: int = 1) -> ContextClassifier:
@@ -516,8 +545,7 @@ class ContextClassifier:
     def reset(self) -> None:
         """Forget past frames and the held label (call at every episode start)."""
         self._history.clear()
-        self._label = None
-        self._challenger = (-1, 0)
+        self.label_hold.reset()
 
     def probabilities(self, image: np.ndarray) -> np.ndarray:
         """Unsmoothed class probabilities (C,) of one uint8 image (H, W, 3), resized when needed."""
@@ -534,20 +562,7 @@ class ContextClassifier:
         """
         self._history.append(self.probabilities(image))
         probs = np.mean(np.stack(self._history), axis=0)
-        return self.classes[self._held(int(np.argmax(probs)))], probs
-
-    def _held(self, leader: int) -> int:
-        """Advance the label hold with this frame's leading class; returns the label to report."""
-        if self._label is None or leader == self._label:
-            self._label, self._challenger = leader, (-1, 0)
-            return leader
-        cls, frames = self._challenger
-        frames = frames + 1 if cls == leader else 1
-        if frames >= self.hold:
-            self._label, self._challenger = leader, (-1, 0)
-        else:
-            self._challenger = (leader, frames)
-        return self._label
+        return self.classes[self.label_hold.update(int(np.argmax(probs)))], probs
 
 
 def count_parameters(model: nn.Module) -> int:

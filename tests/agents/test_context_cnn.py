@@ -176,8 +176,8 @@ def test_rolling_mean_and_flicker_on_a_flickering_sequence() -> None:
 class _Scripted(ContextClassifier):
     """A classifier whose per-frame probabilities come from a list (to test the smoothing alone)."""
 
-    def __init__(self, frames: np.ndarray, window: int) -> None:
-        super().__init__(ContextCNN(8), window=window)
+    def __init__(self, frames: np.ndarray, window: int, hold: int = 1) -> None:
+        super().__init__(ContextCNN(8), window=window, hold=hold)
         self.frames = list(frames)
 
     def probabilities(self, image: np.ndarray) -> np.ndarray:
@@ -263,19 +263,10 @@ def test_measure_flicker_on_a_short_drive() -> None:
     # Window 1 is no smoothing: the same labels as the raw CNN.
     assert out["smoothed"]["1"]["flicker_per_min"] == out["flicker_raw_per_min"]
     assert out["smoothed"]["1"]["accuracy"] == out["accuracy_raw"]
-
-
-class _Scripted(nn.Module):
-    """A stand-in network whose output probabilities follow a fixed script, one row per call."""
-
-    input_size = 8
-
-    def __init__(self, rows: list[list[float]]) -> None:
-        super().__init__()
-        self.rows = [torch.tensor([r], dtype=torch.float32) for r in rows]
-
-    def predict_proba(self, x: torch.Tensor) -> torch.Tensor:
-        return self.rows.pop(0)
+    # Holding the label can only remove changes.
+    for w in ("1", "5"):
+        assert out["smoothed"][w]["held_flicker_per_min"] <= out["smoothed"][w]["flicker_per_min"]
+        assert 0.0 <= out["smoothed"][w]["held_accuracy"] <= 1.0
 
 
 def test_label_hold_needs_a_persistent_new_leader() -> None:
@@ -284,12 +275,12 @@ def test_label_hold_needs_a_persistent_new_leader() -> None:
     image = np.zeros((8, 8, 3), np.uint8)
     labels = {}
     for hold in (1, 3):
-        clf = ContextClassifier(_Scripted(list(script)), window=1, hold=hold)
+        clf = _Scripted(np.array(script), window=1, hold=hold)
         labels[hold] = [clf.predict(image)[0] for _ in script]
     g, h = Context.ART_GALLERY, Context.HALLWAY
     assert labels[1] == [g, g, h, h, g, h, h, h, h]  # hold 1: the argmax every frame
     assert labels[3] == [g, g, g, g, g, g, g, h, h]  # two-frame blips are ignored; three in a row switch
-    clf = ContextClassifier(_Scripted([b]), window=1, hold=3)
+    clf = _Scripted(np.array([b]), window=1, hold=3)
     assert clf.predict(image)[0] == h  # the first frame sets the label without waiting
     with pytest.raises(ValueError, match="hold"):
-        ContextClassifier(_Scripted([]), hold=0)
+        _Scripted(np.array([a]), window=1, hold=0)

@@ -227,19 +227,29 @@ def goal_seeking_action(obs: dict[str, np.ndarray], limits: Any) -> np.ndarray:
     return limits.normalize(v, omega)
 
 
+def _held_labels(leaders: np.ndarray, hold: int) -> np.ndarray:
+    """One episode's leading classes through a fresh :class:`usan_gym.agents.context_cnn.LabelHold`."""
+    from usan_gym.agents.context_cnn import LabelHold
+
+    label_hold = LabelHold(hold)
+    return np.array([label_hold.update(int(k)) for k in leaders], dtype=np.int64)
+
+
 def measure_flicker(steps: int = 1000, seed: int = 0, windows: tuple[int, ...] = (5,),
-                    model_path: str | Path | None = None, progress: bool = False) -> dict[str, Any]:
+                    model_path: str | Path | None = None, progress: bool = False,
+                    hold: int = 3) -> dict[str, Any]:
     """Drive the MultiContext tour with :func:`goal_seeking_action` and classify every frame.
 
     Episodes that end (collision, success) are followed by a reset with the next seed until ``steps``
     frames are classified. Flicker = label changes per minute (:func:`flicker_per_minute`), raw and with
     the rolling mean over each of ``windows`` frames (restarted per episode, as
-    ``ContextClassifier.reset()`` does); accuracy against ``info["visual_context"]``.
+    ``ContextClassifier.reset()`` does), and each of those with the label held for ``hold`` frames
+    (:class:`usan_gym.agents.context_cnn.LabelHold`); accuracy against ``info["visual_context"]``.
 
     Returns:
         {"steps", "seconds", "seed", "episodes", "flicker_raw_per_min", "flicker_truth_per_min",
         "accuracy_raw", "recall_raw": {class: share of its frames labelled right} (classes the drive
-        visits), "smoothed": {window: {"flicker_per_min", "accuracy"}}}.
+        visits), "smoothed": {window: {"flicker_per_min", "accuracy", "held_flicker_per_min", "held_accuracy"}}}.
     """
     import gymnasium as gym
     from tqdm import tqdm
@@ -271,10 +281,13 @@ def measure_flicker(steps: int = 1000, seed: int = 0, windows: tuple[int, ...] =
     raw = p.argmax(axis=1)
     bounds = [0, *episode_starts, len(p)]
     smoothed = {}
+    episodes = [(a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
     for w in windows:
-        lab = np.concatenate([rolling_mean(p[a:b], w) for a, b in zip(bounds[:-1], bounds[1:], strict=True)
-                              if b > a]).argmax(axis=1)
-        smoothed[str(w)] = {"flicker_per_min": flicker_per_minute(lab, dt), "accuracy": float(np.mean(lab == y))}
+        lab = np.concatenate([rolling_mean(p[a:b], w) for a, b in episodes]).argmax(axis=1)
+        held = np.concatenate([_held_labels(lab[a:b], hold) for a, b in episodes])
+        smoothed[str(w)] = {"flicker_per_min": flicker_per_minute(lab, dt), "accuracy": float(np.mean(lab == y)),
+                            "held_flicker_per_min": flicker_per_minute(held, dt),
+                            "held_accuracy": float(np.mean(held == y))}
     return {
         "steps": int(len(p)), "seconds": float(len(p) * dt), "seed": int(seed), "episodes": len(episode_starts) + 1,
         "flicker_raw_per_min": flicker_per_minute(raw, dt), "flicker_truth_per_min": flicker_per_minute(y, dt),
