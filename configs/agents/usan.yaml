@@ -28,4 +28,5 @@ thresholds:
 perception:
   cnn_every: 2               # run the CNN every N control steps (context changes slowly)
   smoothing_window: 5        # rolling mean of the CNN's class probabilities [frames]
-  label_hold: 3              # CNN frames a new room label must lead before the context switches
+  label_hold: 1              # CNN frames a new room label must lead before the context switches (1 = off;
+                             # 3 cut zone time on seeds 10-12 but timed out once in VendingMachine on 1000-1002)
