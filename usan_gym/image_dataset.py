@@ -117,8 +117,9 @@ ROUTE_FREE_AHEAD = 2.5  # [m] route views: free floor in front of the camera (no
 MIN_VISIBLE_FRACTION = 0.04  # share of the image pixels a landmark / room furniture needs to count as seen
 NOT_ROOM_FURNITURE: tuple[str, ...] = ("frame", "door")  # furniture-kind boxes that belong to any room
 HALLWAY_YAW_JITTER = np.radians(10.0)  # [rad]
-ROUTE_OVERSAMPLE = 3  # route poses rendered per wanted image (the visible-label rule rejects some; 2 for
-# landmark views)
+# Poses rendered per wanted image (the visible-label rule rejects some, route views more often).
+ROUTE_OVERSAMPLE = 3
+LANDMARK_OVERSAMPLE = 2
 VIEWS: tuple[str, ...] = ("landmark", "route")
 
 
@@ -337,15 +338,17 @@ def scenario_overrides(split: str, size: int) -> dict[str, Any]:
     return overrides
 
 
-def _render(env: Any, poses: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def _render(env: Any, poses: np.ndarray, rng: np.random.Generator,
+            content: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Render ``poses``, each with its own camera height and pitch.
+
+    ``content`` is the world's :func:`_content_table` (body id -> content column).
 
     Returns:
         Images (k, S, S, 3) uint8 and the share of each image's pixels (k, 3) covered by artworks,
         vending machines and room furniture (columns as :data:`CONTENT_INDEX`).
     """
     world, cam = env.world, env.scenario.sensors.camera
-    content = _content_table(env.layout, world)
     images, shares = [], []
     for pose in poses:  # one render call per pose: PyBullet renders one view at a time
         world.camera_height = cam.mount_height + rng.uniform(-1, 1) * cam.mount_height_jitter
@@ -442,6 +445,7 @@ def generate_images(split: str, per_class: int, size: int = 64, seed: int = 0, p
                 seeds_used.append(rs)
                 rng = np.random.default_rng((rs, GENERATOR_VERSION))
                 people = env.crowd.positions[np.asarray(env.crowd.active, dtype=bool)]
+                content = _content_table(env.layout, env.world)  # once per world, for every class
                 for cls in CLASS_NAMES:
                     want = min(remaining.get(cls, 0), poses_per_reset)
                     if want == 0:
@@ -450,13 +454,13 @@ def generate_images(split: str, per_class: int, size: int = 64, seed: int = 0, p
                     view = _view_of(done, quota[cls])
                     if view == "landmark":  # do not run past the switch to route views
                         want = min(want, _route_start(quota[cls]) - done)
-                    drawn = want * (ROUTE_OVERSAMPLE if view == "route" else 2)
+                    drawn = want * (ROUTE_OVERSAMPLE if view == "route" else LANDMARK_OVERSAMPLE)
                     poses = sample_poses(env.layout, cls, people, rng, drawn, view=view)
                     labels = np.array([CLASS_NAMES.index(env.layout.visual_context_at(q[:2]).value)
                                        for q in poses], dtype=np.int64)
                     if np.any(labels != CLASS_NAMES.index(cls)):
                         raise ValueError(f"pose sampler left the {cls} region in {scenario} (seed {rs})")
-                    images, shares = _render(env, poses, rng)
+                    images, shares = _render(env, poses, rng, content)
                     keep = np.flatnonzero(shows_class(cls, shares))[:want]
                     parts.append((images[keep], labels[keep], np.full(len(keep), rs, np.int64),
                                   poses[keep].astype(np.float32), np.full(len(keep), src, np.int64)))
