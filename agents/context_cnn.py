@@ -168,6 +168,9 @@ class Augmentation:
         flip: Probability of a horizontal flip.
         brightness: Multiplicative brightness drawn in [1 - b, 1 + b] (0 = off).
         contrast: Contrast factor drawn in [1 - c, 1 + c] about the image mean (0 = off).
+        saturation: Saturation factor drawn in [1 - s, 1 + s] about each pixel's grey (0 = off).
+        channel_shuffle: Probability that an image's RGB channels are randomly permuted (0 = off): a
+            hue change that keeps shapes and shading, so a class cannot be learned from its palette.
     """
 
     zoom: float = 0.15
@@ -176,6 +179,8 @@ class Augmentation:
     flip: float = 0.5
     brightness: float = 0.0
     contrast: float = 0.0
+    saturation: float = 0.0
+    channel_shuffle: float = 0.0
 
 
 def augment(x: torch.Tensor, aug: Augmentation, generator: torch.Generator) -> torch.Tensor:
@@ -184,7 +189,8 @@ def augment(x: torch.Tensor, aug: Augmentation, generator: torch.Generator) -> t
     The sampling grid maps each output pixel (u, v) in normalized [-1, 1] coordinates to the input
     point A (u, v) + t with A = [[f * zx, k], [0, zy]] (f = -1 flips, zx, zy zoom, k shear) and
     t = 2 * shift; out-of-image samples repeat the border. Brightness / contrast:
-    y = clip((x - m) * c + m, 0, 1) * b with m the image mean.
+    y = clip((x - m) * c + m, 0, 1) * b with m the image mean; saturation: y = g + s (x - g) with g the
+    pixel's channel mean; channel shuffle: one of the 6 RGB permutations, drawn uniformly.
     """
     b = x.shape[0]
 
@@ -205,7 +211,23 @@ def augment(x: torch.Tensor, aug: Augmentation, generator: torch.Generator) -> t
         out = (out - m) * uniform(1 - aug.contrast, 1 + aug.contrast).view(b, 1, 1, 1) + m
     if aug.brightness > 0:
         out = out * uniform(1 - aug.brightness, 1 + aug.brightness).view(b, 1, 1, 1)
+    if aug.saturation > 0:
+        grey = out.mean(dim=1, keepdim=True)
+        out = grey + (out - grey) * uniform(1 - aug.saturation, 1 + aug.saturation).view(b, 1, 1, 1)
+    if aug.channel_shuffle > 0:
+        out = _shuffle_channels(out, torch.rand(b, generator=generator) < aug.channel_shuffle, generator)
     return out.clamp_(0.0, 1.0)
+
+
+_PERMUTATIONS = torch.tensor([[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]])
+
+
+def _shuffle_channels(x: torch.Tensor, chosen: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+    """Permute the RGB channels of the ``chosen`` images (bool (B,)) by a random permutation each."""
+    perm = _PERMUTATIONS[torch.randint(len(_PERMUTATIONS), (x.shape[0],), generator=generator)]
+    perm[~chosen] = _PERMUTATIONS[0]
+    index = perm.view(-1, 3, 1, 1).expand_as(x)
+    return torch.gather(x, 1, index)
 
 
 # ----------------------------------------------------------------------------- metrics

@@ -9,6 +9,7 @@ import pytest
 
 from usan_gym.image_dataset import (
     CLASS_NAMES,
+    MAX_FOREIGN_FRACTION,
     MIN_VISIBLE_FRACTION,
     SHIFTED_APPEARANCE,
     SOURCE_SCENARIOS,
@@ -47,14 +48,16 @@ def test_half_the_images_are_route_views(tiny: object) -> None:
 
 
 def test_visible_label_rule() -> None:
-    seen, faint = MIN_VISIBLE_FRACTION, 0.5 * MIN_VISIBLE_FRACTION
+    seen, faint = max(MIN_VISIBLE_FRACTION.values()), MAX_FOREIGN_FRACTION
+    # too little to label, too much to ignore
+    between = 0.5 * (min(MIN_VISIBLE_FRACTION.values()) + MAX_FOREIGN_FRACTION)
     # columns: artwork, vending machine, room furniture
     shares = np.array([[seen, 0, 0], [faint, 0, 0], [0, seen, 0], [0, 0, 0], [seen, seen, 0], [0, 0, seen],
-                       [faint, faint, faint]])
-    np.testing.assert_array_equal(shows_class("art_gallery", shares), [1, 0, 0, 0, 0, 0, 0])
-    np.testing.assert_array_equal(shows_class("vending_machine", shares), [0, 0, 1, 0, 0, 0, 0])
-    np.testing.assert_array_equal(shows_class("hallway", shares), [0, 1, 0, 1, 0, 0, 1])
-    np.testing.assert_array_equal(shows_class("other", shares), [0, 0, 0, 0, 0, 1, 0])
+                       [faint, faint, faint], [between, 0, 0], [seen, 0, between]])
+    np.testing.assert_array_equal(shows_class("art_gallery", shares), [1, 0, 0, 0, 0, 0, 0, 0, 0])
+    np.testing.assert_array_equal(shows_class("vending_machine", shares), [0, 0, 1, 0, 0, 0, 0, 0, 0])
+    np.testing.assert_array_equal(shows_class("hallway", shares), [0, 1, 0, 1, 0, 0, 1, 0, 0])
+    np.testing.assert_array_equal(shows_class("other", shares), [0, 0, 0, 0, 0, 1, 0, 0, 0])
 
 
 def test_every_image_shows_its_class(tiny: object) -> None:
@@ -79,8 +82,8 @@ def test_every_image_shows_its_class(tiny: object) -> None:
         own = CONTENT_INDEX.get(cls)
         # Camera height / pitch were jittered at generation, so allow a margin around the threshold.
         if own is not None:
-            assert share[own] > 0.3 * MIN_VISIBLE_FRACTION, (i, cls, share)
-        assert np.delete(share, [] if own is None else [own]).max() < 3 * MIN_VISIBLE_FRACTION, (i, cls, share)
+            assert share[own] > 0.3 * MIN_VISIBLE_FRACTION[cls], (i, cls, share)
+        assert np.delete(share, [] if own is None else [own]).max() < 3 * MAX_FOREIGN_FRACTION, (i, cls, share)
 
 
 def test_generation_is_deterministic(tiny: object) -> None:

@@ -15,9 +15,11 @@ region with a uniformly random yaw and at least :data:`ROUTE_FREE_AHEAD` of free
 what the robot's camera sees while it drives through a room (oblique artworks, machines at the side).
 Every view then has to show its class (the visible-label rule, :func:`shows_class`, checked on the
 segmentation buffer): a gallery / vending view keeps only when its own landmark covers at least
-:data:`MIN_VISIBLE_FRACTION` of the image, an "other" view only when room furniture (anything of kind
-``furniture`` but picture frames and doors: kitchen, living and dining pieces, lobby benches) does, and
-no view shows a landmark or room furniture of another class that much (a hallway shows neither). A bare
+:data:`MIN_VISIBLE_FRACTION` of the image (5 % for an artwork, 8 % for a machine), an "other" view only
+when room furniture (anything of kind ``furniture`` but picture frames and doors: kitchen, living and
+dining pieces, lobby benches) covers 8 %, and
+no view shows a landmark or room furniture of another class on more than :data:`MAX_FOREIGN_FRACTION`
+(a hallway shows neither). A bare
 wall is the same picture in every room and would be label noise, as a photo of a kitchen that shows
 no kitchen would be.
 
@@ -29,9 +31,11 @@ moved to the pose, so the images look like the env's ``image`` observation. The 
 ``layout.visual_context_at(camera position)``, the env's own ground truth (groups and queues are
 overlays: what a camera sees is the room).
 
-Sources per class (scenario, share): the single-context scenario of the class, the join tasks for
-variety (queue rooms are vending areas, group lobbies are "other"), and the ``multi_context`` building
-(its corridor, gallery, lobby, vending area and kitchen), see :data:`SOURCES`.
+Sources per class (scenario, share): the single-context scenario of the class, the queue task for
+variety (queue rooms are vending areas), and the ``multi_context`` building (its corridor, gallery,
+lobby, vending area and kitchen), see :data:`SOURCES`. The group task's lobby is no source (its few
+benches rarely cover 8 % of a view: 2-6 % of its poses passed); the building's lobby, with its group,
+is.
 
 Splits come from disjoint seed ranges: reset seed = ``SPLIT_INDEX * 10**9 + seed * 10**6 +
 source * 10**5 + k`` (``seed`` in [0, 999], at most 10**5 resets per source), and the pose generator of
@@ -69,7 +73,7 @@ import numpy as np
 from usan_gym.geometry import point_segment_distance, points_in_polygon, segments_intersect
 from usan_gym.types import DETECTION_CLASSES, VISUAL_CONTEXTS, Context
 
-GENERATOR_VERSION = 5
+GENERATOR_VERSION = 6
 FORMAT = "usan-gym-images"
 SPLITS: tuple[str, ...] = ("train", "val", "test", "shifted")
 CLASS_NAMES: tuple[str, ...] = tuple(c.value for c in VISUAL_CONTEXTS)
@@ -88,7 +92,7 @@ SHIFTED_APPEARANCE: dict[str, Any] = {
 SOURCES: dict[str, tuple[tuple[str, float], ...]] = {
     "art_gallery": (("art_gallery", 0.7), ("multi_context", 0.3)),
     "hallway": (("hallway", 0.7), ("multi_context", 0.3)),
-    "other": (("other", 0.5), ("join_group", 0.2), ("multi_context", 0.3)),
+    "other": (("other", 0.7), ("multi_context", 0.3)),
     "vending_machine": (("vending_machine", 0.5), ("join_queue", 0.2), ("multi_context", 0.3)),
 }
 SOURCE_SCENARIOS: tuple[str, ...] = ("hallway", "art_gallery", "vending_machine", "other", "join_group",
@@ -114,11 +118,14 @@ LOOK_AHEAD = 3.0  # [m] hallway: free corridor ahead of the camera
 CANDIDATES = 96
 ROUTE_SHARE = 0.5  # share of the images that are route views
 ROUTE_FREE_AHEAD = 2.5  # [m] route views: free floor in front of the camera (no wall filling the view)
-MIN_VISIBLE_FRACTION = 0.04  # share of the image pixels a landmark / room furniture needs to count as seen
+#: Class -> share of the image pixels its own landmark / room furniture must cover. Artworks are flat
+#: frames (a facing artwork covers 5-10 % at 1.2-4 m); a machine or room furniture must stand out as well.
+MIN_VISIBLE_FRACTION: dict[str, float] = {"art_gallery": 0.05, "vending_machine": 0.08, "other": 0.08}
+MAX_FOREIGN_FRACTION = 0.02  # share of the pixels another class's landmark / room furniture may cover
 NOT_ROOM_FURNITURE: tuple[str, ...] = ("frame", "door")  # furniture-kind boxes that belong to any room
 HALLWAY_YAW_JITTER = np.radians(10.0)  # [rad]
 # Poses rendered per wanted image (the visible-label rule rejects some, route views more often).
-ROUTE_OVERSAMPLE = 3
+ROUTE_OVERSAMPLE = 4
 LANDMARK_OVERSAMPLE = 2
 VIEWS: tuple[str, ...] = ("landmark", "route")
 
@@ -378,14 +385,16 @@ def _content_table(layout: Any, world: Any) -> np.ndarray:
 def shows_class(cls: str, content_shares: np.ndarray) -> np.ndarray:
     """Bool (k,): the visible-label rule for images of ``cls`` with content pixel shares (k, 3).
 
-    Content covering at least :data:`MIN_VISIBLE_FRACTION` of the pixels is seen. An image shows
-    ``cls`` when it sees the class's own content (none for a hallway) and no other class's.
+    An image shows ``cls`` when its own content (none for a hallway) covers at least
+    :data:`MIN_VISIBLE_FRACTION` (per class) of the pixels and no other class's content more than
+    :data:`MAX_FOREIGN_FRACTION`. The gap between the two keeps out the views whose label a person could
+    not tell either (a far machine the size of a cupboard, a chair at the edge of a gallery view).
     """
-    seen = np.asarray(content_shares, dtype=np.float64).reshape(-1, CONTENTS) >= MIN_VISIBLE_FRACTION
+    shares = np.asarray(content_shares, dtype=np.float64).reshape(-1, CONTENTS)
     own = CONTENT_INDEX.get(cls)
     others = [k for k in range(CONTENTS) if k != own]
-    ok = ~seen[:, others].any(axis=1)
-    return ok & seen[:, own] if own is not None else ok
+    ok = ~(shares[:, others] > MAX_FOREIGN_FRACTION).any(axis=1)
+    return ok & (shares[:, own] >= MIN_VISIBLE_FRACTION[cls]) if own is not None else ok
 
 
 def _route_start(quota: int) -> int:

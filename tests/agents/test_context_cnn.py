@@ -91,6 +91,28 @@ def test_flip_augmentation_is_exact_and_identity_without_change() -> None:
     assert full.min() >= 0 and full.max() <= 1 and not torch.allclose(full, x)
 
 
+def test_channel_shuffle_permutes_channels_and_saturation_keeps_grey() -> None:
+    x = torch.rand(64, 3, 8, 8, generator=torch.Generator().manual_seed(2))
+    geometric_off = dict(zoom=0, shear=0, shift=0, flip=0.0)
+    out = augment(x, Augmentation(**geometric_off, channel_shuffle=1.0), torch.Generator().manual_seed(0))
+    # every image is a channel permutation of its input, and several permutations occur
+    perms = []
+    for xi, oi in zip(x, out, strict=True):
+        match = [int(torch.argmin(((xi - oc) ** 2).sum(dim=(1, 2)))) for oc in oi]
+        torch.testing.assert_close(oi, xi[match])
+        perms.append(tuple(match))
+    assert len(set(perms)) >= 4
+    kept = augment(x, Augmentation(**geometric_off, channel_shuffle=0.0), torch.Generator().manual_seed(0))
+    torch.testing.assert_close(kept, x, atol=1e-5, rtol=0)
+    grey = x.mean(dim=1, keepdim=True).expand_as(x).contiguous()
+    desat = augment(grey, Augmentation(**geometric_off, saturation=0.5), torch.Generator().manual_seed(0))
+    torch.testing.assert_close(desat, grey, atol=1e-5, rtol=0)  # a grey image has no saturation to change
+    mid = 0.25 + 0.5 * x  # no pixel leaves [0, 1] at a factor of at most 1.5
+    sat = augment(mid, Augmentation(**geometric_off, saturation=0.5), torch.Generator().manual_seed(0))
+    torch.testing.assert_close(sat.mean(dim=1), mid.mean(dim=1), atol=1e-5, rtol=0)  # each pixel's grey kept
+    assert not torch.allclose(sat, mid)
+
+
 def test_training_lowers_the_loss_and_is_seeded(tiny_data: object) -> None:
     ds = tiny_data
     kw = dict(epochs=8, seed=0, batch_size=8, lr=2e-3, patience=100, dropout=0.0, augmentation=None)

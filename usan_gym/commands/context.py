@@ -64,6 +64,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     train.add_argument("--dropout", type=float, default=0.25)
     train.add_argument("--color-jitter", type=float, default=0.2,
                        help="brightness and contrast jitter (0 = the paper's geometric augmentation only)")
+    train.add_argument("--saturation-jitter", type=float, default=0.0, help="saturation jitter (0 = off)")
+    train.add_argument("--channel-shuffle", type=float, default=0.0,
+                       help="probability of a random RGB channel permutation per image (0 = off)")
     train.add_argument("--max-minutes", type=float, default=None,
                        help="wall-clock budget: stop after the epoch that passes it (the best epoch is kept)")
     train.add_argument("--out", required=True, help="checkpoint file (.pt); a .json with the metrics is written too")
@@ -103,7 +106,8 @@ def cmd_train_context(args: argparse.Namespace) -> int:
     val_dir = Path(args.val or Path(args.data) / "val")
     train, val = load_dataset(train_dir), load_dataset(val_dir)
     t0 = time.perf_counter()
-    aug = Augmentation(brightness=args.color_jitter, contrast=args.color_jitter)
+    aug = Augmentation(brightness=args.color_jitter, contrast=args.color_jitter, saturation=args.saturation_jitter,
+                       channel_shuffle=args.channel_shuffle)
     result = train_context(train.images, train.labels, val.images, val.labels, epochs=args.epochs, seed=args.seed,
                            batch_size=args.batch_size, lr=args.lr, patience=args.patience, dropout=args.dropout,
                            augmentation=aug, progress=True, lr_patience=args.lr_patience,
