@@ -30,13 +30,17 @@ class Thresholds:
         min_group_size: Tracked people clustered together before the SVM is asked.
         group_link_distance: Single-linkage distance for grouping tracked people [m].
         join_goal_distance: A group/queue whose centre/tail lies within this of the goal is joined [m].
+        fallback_hold: Control steps a room context (art gallery, hallway, vending machine) is kept while
+            the perceived context says "other" (or is not confident), before the selector falls back to
+            the default objectives (1 = at once). Entering a room context is never delayed.
     """
 
     visual_confidence: float = 0.55
     formation_confidence: float = 0.7
     min_group_size: int = 3
-    group_link_distance: float = 1.6
+    group_link_distance: float = 2.0
     join_goal_distance: float = 2.0
+    fallback_hold: int = 1
 
 
 @dataclass(frozen=True)
@@ -185,11 +189,33 @@ class ObjectiveSelector:
 
     The visual context's objectives are always on; a sensed group (queue or O-formation) adds its
     own. ``all_objectives=True`` switches every objective on in every context (an ablation).
+
+    "other" is the fallback, not a room one recognizes: a camera that faces a bare wall of a gallery
+    for a second says "other" (or nothing with confidence), and the gallery's spectators are still
+    there. So the selector keeps the last room context for ``thresholds.fallback_hold`` control steps
+    of "other" before it falls back; the selector is stateful and :meth:`reset` starts an episode.
     """
 
     def __init__(self, config: SelectorConfig | None = None, all_objectives: bool = False) -> None:
         self.config = config or load_selector_config()
         self.all_objectives = all_objectives
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the kept room context (call at every episode start)."""
+        self._kept: Context | None = None
+        self._fallback_steps = 0
+
+    def _held_visual(self, visual: Context, confident: bool) -> Context:
+        """The visual context after the confidence fallback and the fallback hold."""
+        if confident and visual is not Context.OTHER:
+            self._kept, self._fallback_steps = visual, 0
+            return visual
+        self._fallback_steps += 1
+        if self._kept is None or self._fallback_steps >= self.config.thresholds.fallback_hold:
+            self._kept = None
+            return Context.OTHER
+        return self._kept
 
     def select(self, visual: Context, visual_confidence: float, group: Context | None = None,
                has_social_goal: bool = False) -> Selection:
@@ -197,13 +223,13 @@ class ObjectiveSelector:
 
         Args:
             visual: The visual context (one of the CNN's four classes).
-            visual_confidence: Its (smoothed) probability; below the threshold it falls back to "other".
+            visual_confidence: Its (smoothed) probability; below the threshold it counts as "other"
+                (after the fallback hold, see the class docstring).
             group: A sensed group context (queue / o_formation) or None.
             has_social_goal: Whether a social goal is being pursued (else ``social_goal`` is left out).
         """
         cfg = self.config
-        if visual_confidence < cfg.thresholds.visual_confidence:
-            visual = Context.OTHER
+        visual = self._held_visual(visual, visual_confidence >= cfg.thresholds.visual_confidence)
         contexts = [visual] + ([group] if group is not None else [])
         if self.all_objectives:
             names = list(cfg.always) + [n for ctx in cfg.contexts.values() for n in ctx]

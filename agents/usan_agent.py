@@ -15,6 +15,7 @@ passes through :meth:`observe_info` (the ablation); the geometry still comes fro
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
@@ -51,6 +52,18 @@ ARRIVAL_TURN_GAIN = 2.0
 STAGE_DISTANCE, STAGE_RADIUS = 1.0, 0.45
 #: Detours pass this far beyond a person / a group's circle / a queue's end [m]; route samples.
 DETOUR_CLEARANCE, DETOUR_SAMPLES = 1.2, 50
+#: A person slower than this stands [m/s]; a route passing a standing person's centre closer than
+#: STANDING_PASS [m] goes round them, unless the goal is within STANDING_GOAL [m] of them.
+STANDING_SPEED, STANDING_PASS, STANDING_GOAL = 0.2, 0.9, 1.0
+#: Route check against the laser: the straight route is blocked when a scan point (people's legs left
+#: out) lies within ROUTE_HALF_WIDTH [m] of it in the first ROUTE_LOOKAHEAD [m]; the detour then heads
+#: along the heading nearest the route's that has GAP_FREE [m] free, of GAP_HEADINGS around the robot.
+ROUTE_HALF_WIDTH, ROUTE_LOOKAHEAD, GAP_FREE, GAP_HEADINGS = 0.4, 2.0, 1.5, 72
+#: Scan points this close to a tracked person are that person's legs [m].
+LEG_RADIUS = 0.45
+#: Stall escape: after STALL_STEPS planned control steps slower than STALL_SPEED [m/s] on the way to a
+#: social goal, its final heading is dropped for ESCAPE_STEPS steps (the target becomes a plain point).
+STALL_SPEED, STALL_STEPS, ESCAPE_STEPS = 0.05, 20, 20
 
 
 def _segment_hits_polygon(goal: np.ndarray, polygon: np.ndarray) -> bool:
@@ -64,14 +77,17 @@ def _clearance(point: np.ndarray, scan_points: np.ndarray) -> float:
 
 
 def detour(goal: np.ndarray, zones: list[tuple[np.ndarray, np.ndarray, np.ndarray]], groups: list[Group],
-           queue: np.ndarray | None, scan_points: np.ndarray) -> np.ndarray:
+           queue: np.ndarray | None, scan_points: np.ndarray, standing: np.ndarray | None = None) -> np.ndarray:
     """The point to head for: the goal, or a detour round what the straight route would cut through.
 
     The local planner sees 1.7 s ahead; a social cost it meets that late can only be crossed. Like the
     global planner over a social costmap in the paper's ROS stack, the route is checked first, all in the
     robot frame: through an activity zone -> behind its person (``DETOUR_CLEARANCE`` past the person, away
     from the object); through an O-space -> round the group's circle on the near side; across a queue
-    (the polyline of its members) -> round the end with more free space. The first conflict is taken.
+    (the polyline of its members) -> round the end with more free space; past a standing person closer
+    than ``STANDING_PASS`` -> ``DETOUR_CLEARANCE`` beside them on the near side (the planner's personal
+    space cost ranks below the goal, so without this a person standing on the route is pushed against,
+    and the robot stalls there). The first conflict is taken.
 
     Args:
         goal: (2,) goal [m].
@@ -79,6 +95,7 @@ def detour(goal: np.ndarray, zones: list[tuple[np.ndarray, np.ndarray, np.ndarra
         groups: O-spaces.
         queue: (n, 2) members of a sensed queue that is not being joined, or None.
         scan_points: (M, 2) laser points, to prefer the open end of a queue.
+        standing: (P, 2) standing people (None: none), nearest first or in any order.
     """
     for polygon, obj, person in zones:
         if _segment_hits_polygon(goal, polygon):
@@ -99,7 +116,73 @@ def detour(goal: np.ndarray, zones: list[tuple[np.ndarray, np.ndarray, np.ndarra
             axis = (line[-1] - line[0]) / max(float(np.linalg.norm(line[-1] - line[0])), 1e-9)
             ends = np.array([line[0] - DETOUR_CLEARANCE * axis, line[-1] + DETOUR_CLEARANCE * axis])
             return ends[int(np.argmax([_clearance(e, scan_points) for e in ends]))]
+    if standing is not None and len(standing):
+        return _round_standing(goal, np.asarray(standing, dtype=np.float64).reshape(-1, 2))
     return goal
+
+
+def free_lengths(points: np.ndarray, headings: np.ndarray, half_width: float, cap: float) -> np.ndarray:
+    """Free length [m] along each heading (K,) [rad] of a corridor ``2 * half_width`` wide from the origin.
+
+    ``free_k = min(cap, min{ p . u_k : p . u_k > 0, |p x u_k| < half_width })`` over the points (M, 2),
+    ``u_k = (cos h_k, sin h_k)``: the distance to the first point inside the corridor.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    u = np.stack([np.cos(headings), np.sin(headings)], axis=1)  # (K, 2)
+    along = pts @ u.T  # (M, K)
+    across = pts[:, :1] * u[:, 1] - pts[:, 1:] * u[:, 0]
+    inside = (along > 0.0) & (np.abs(across) < half_width)
+    return np.minimum(np.where(inside, along, cap).min(axis=0, initial=cap), cap)
+
+
+def round_obstacles(target: np.ndarray, scan_points: np.ndarray) -> np.ndarray:
+    """``target``, or a waypoint along the nearest free heading when the scan blocks the straight route.
+
+    The local planner cannot see round a box between the robot and the goal (it stops in front of it,
+    every turn worsening the goal heading): the route is blocked when :func:`free_lengths` along the
+    target's bearing is shorter than ``min(|target|, ROUTE_LOOKAHEAD)``; then the waypoint lies
+    ``GAP_FREE`` along the heading nearest that bearing with ``GAP_FREE`` free (ties: the right one).
+
+    Args:
+        target: (2,) point the route heads for [m], robot frame.
+        scan_points: (M, 2) laser points without people's legs [m].
+    """
+    dist = float(np.linalg.norm(target))
+    need = min(dist, ROUTE_LOOKAHEAD)
+    bearing = float(np.arctan2(target[1], target[0]))
+    if dist < 1e-6 or free_lengths(scan_points, np.array([bearing]), ROUTE_HALF_WIDTH, need)[0] >= need:
+        return target
+    steps = np.arange(1, GAP_HEADINGS // 2 + 1)
+    offsets = np.stack([-steps, steps], axis=1).reshape(-1) * (2.0 * np.pi / GAP_HEADINGS)  # right first
+    headings = bearing + offsets
+    free = free_lengths(scan_points, headings, ROUTE_HALF_WIDTH, GAP_FREE)
+    ok = np.flatnonzero(free >= GAP_FREE)
+    if not len(ok):
+        return target
+    h = headings[ok[0]]
+    return GAP_FREE * np.array([np.cos(h), np.sin(h)])
+
+
+def _without_legs(points: np.ndarray, people: np.ndarray) -> np.ndarray:
+    """Scan points (M, 2) farther than ``LEG_RADIUS`` from every tracked person (P, 2)."""
+    if not len(people) or not len(points):
+        return points
+    d2 = ((points[:, None, :] - people[None, :, :]) ** 2).sum(axis=-1)
+    return points[d2.min(axis=1) > LEG_RADIUS**2]
+
+
+def _round_standing(goal: np.ndarray, standing: np.ndarray) -> np.ndarray:
+    """The detour beside the nearest standing person the straight route passes too closely, or the goal."""
+    closest, dist = closest_point_on_segments(standing, np.array([[np.zeros(2), goal]]))
+    ahead = standing @ goal > 0.0
+    blocking = ahead & (dist < STANDING_PASS) & (np.linalg.norm(standing - goal, axis=1) > STANDING_GOAL)
+    if not np.any(blocking):
+        return goal
+    k = np.flatnonzero(blocking)[np.argmin(np.linalg.norm(standing[blocking], axis=1))]
+    side = closest[k] - standing[k]
+    if np.linalg.norm(side) < 1e-6:  # dead ahead: pass on the right, as in a corridor
+        side = np.array([goal[1], -goal[0]])
+    return standing[k] + DETOUR_CLEARANCE * side / np.linalg.norm(side)
 
 
 class SocialGoalFilter:
@@ -215,12 +298,15 @@ class UsanAgent:
         """Forget the episode: smoothing window, tracked objects, step counter."""
         if self.context_classifier is not None:
             self.context_classifier.reset()
+        self.selector.reset()
         self.objects.reset()
         self._step = 0
         self._visual = (Context.OTHER, 0.0, np.full(4, 0.25))
         self._last: dict[str, Any] = {}
         self._info = {}
         self._staged = False
+        self._stalled_steps = 0
+        self._escape_steps = 0
         self._odom = np.zeros(3)
         self._social = SocialGoalFilter()
 
@@ -301,12 +387,21 @@ class UsanAgent:
         selection = self.selector.select(visual, confidence, group_ctx, has_social_goal=social is not None)
         on = set(selection.objectives)
         target = None if social is None else self._staged_target(social)
+        if target is not None and not self._staged:
+            # On the way to the staging point, go round the group's circle and its members, not through.
+            waypoint = detour(target[:2], [], groups, None, points, standing=people)
+            target = np.array([waypoint[0], waypoint[1], target[2]])
         zones = self._activity_zones(obs, people)
         queue = members if group_ctx is Context.QUEUE and social is None else None
-        route = goal if target is not None else detour(
-            goal, zones if "activity_space" in on else [], groups if "o_space" in on else [], queue, points)
+        standing = people[np.hypot(*velocities.T) < STANDING_SPEED] if len(people) else None
+        if target is not None:  # the planner drives to the social goal itself (see navigation_target)
+            route = target[:2]
+        else:
+            route = round_obstacles(
+                detour(goal, zones if "activity_space" in on else [], groups if "o_space" in on else [], queue,
+                       points, standing=standing), _without_legs(points, people))
         scene = Scene(
-            scan_points=points, goal=target[:2] if target is not None else route,
+            scan_points=points, goal=route,
             people_positions=people, people_velocities=velocities, social_goal=target,
             activity_zones=[z for z, _, _ in zones],
             corridor=estimate_corridor(points, goal) if "right_side" in on else None, groups=groups,
@@ -354,8 +449,21 @@ class UsanAgent:
             omega = float(np.clip(ARRIVAL_TURN_GAIN * wrap_angle(social[2]), -self.limits.omega_max,
                                   self.limits.omega_max))
             return self.limits.normalize(0.0, omega), None
+        if social is not None and self._escape_steps > 0:
+            # Stalled facing the slot's heading with a person in the way: go for the point first.
+            self._escape_steps -= 1
+            scene = dataclasses.replace(scene, goal=scene.social_goal[:2], goal_yaw=None, social_goal=None)
+            objectives = tuple(n for n in objectives if n != "social_goal")
         plan = self.planner.plan(scene, velocity, objectives, weights=weights, method=self.method)
+        self._update_stall(float(velocity[0]), social is not None)
         return np.asarray(plan.action, dtype=np.float32), plan
+
+    def _update_stall(self, speed: float, has_social_goal: bool) -> None:
+        """Count planned steps below ``STALL_SPEED`` towards a social goal; start an escape after ``STALL_STEPS``."""
+        stalled = has_social_goal and abs(speed) < STALL_SPEED and self._escape_steps == 0
+        self._stalled_steps = self._stalled_steps + 1 if stalled else 0
+        if self._stalled_steps >= STALL_STEPS:
+            self._stalled_steps, self._escape_steps = 0, ESCAPE_STEPS
 
 
 class DwaAgent:

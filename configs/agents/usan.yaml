@@ -23,8 +23,9 @@ thresholds:
   visual_confidence: 0.55    # below: the visual context falls back to "other"
   formation_confidence: 0.7  # SVM confidence needed to add a group context
   min_group_size: 3          # tracked people clustered together before the SVM is asked
-  group_link_distance: 1.6   # [m] single-linkage distance for grouping tracked people
+  group_link_distance: 2.0   # [m] single-linkage distance (agents/formation.py LINK_DISTANCE: 1.6 split 3-person groups)
   join_goal_distance: 2.0    # [m] the goal lies within this of a group/queue: join it (social goal)
+  fallback_hold: 20         # control steps (2 s) a room context is kept while perception says "other"
 perception:
   cnn_every: 2               # run the CNN every N control steps (context changes slowly)
   smoothing_window: 5        # rolling mean of the CNN's class probabilities [frames]

@@ -37,6 +37,26 @@ def test_low_confidence_falls_back_to_other_and_no_social_goal_without_one() -> 
     assert "social_goal" not in sel.select(Context.OTHER, 0.9, Context.O_FORMATION).objectives
 
 
+def test_fallback_hold_keeps_a_room_context_through_a_few_frames_of_other() -> None:
+    data = _shipped()
+    data["thresholds"]["fallback_hold"] = 3
+    sel = ObjectiveSelector(selector_config_from_mapping(data, KNOWN, "usan.yaml"))
+    assert sel.select(Context.OTHER, 0.9).visual_context is Context.OTHER  # nothing to keep yet
+    assert sel.select(Context.ART_GALLERY, 0.9).visual_context is Context.ART_GALLERY  # entering: at once
+    kept = [sel.select(Context.OTHER, 0.9).visual_context, sel.select(Context.HALLWAY, 0.2).visual_context]
+    assert kept == [Context.ART_GALLERY, Context.ART_GALLERY]  # "other", then an unconfident hallway
+    third = sel.select(Context.OTHER, 0.9)
+    assert third.visual_context is Context.OTHER and "activity_space" not in third.objectives
+    sel.reset()
+    assert sel.select(Context.OTHER, 0.9).visual_context is Context.OTHER
+    # the third step of "other" in a row falls back; a room context in between restarts the count
+    sel.select(Context.VENDING_MACHINE, 0.9)
+    seq = [sel.select(c, 0.9).visual_context for c in (Context.OTHER, Context.OTHER, Context.HALLWAY,
+                                                        Context.OTHER, Context.OTHER, Context.OTHER)]
+    assert seq == [Context.VENDING_MACHINE, Context.VENDING_MACHINE, Context.HALLWAY, Context.HALLWAY,
+                   Context.HALLWAY, Context.OTHER]
+
+
 def test_all_objectives_ablation() -> None:
     s = _selector(all_objectives=True).select(Context.OTHER, 0.9, has_social_goal=True)
     assert set(s.objectives) == set(KNOWN)

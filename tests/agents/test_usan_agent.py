@@ -10,7 +10,17 @@ import pytest
 import usan_gym
 from usan_gym.agents import DwaAgent, UsanAgent
 from usan_gym.agents.scene import Group
-from usan_gym.agents.usan_agent import SocialGoalFilter, detour
+from usan_gym.agents.usan_agent import (
+    DETOUR_CLEARANCE,
+    ESCAPE_STEPS,
+    GAP_FREE,
+    ROUTE_LOOKAHEAD,
+    STALL_STEPS,
+    SocialGoalFilter,
+    detour,
+    free_lengths,
+    round_obstacles,
+)
 from usan_gym.runner import run_episode
 
 SHORT = {"task": {"max_episode_steps": 25}}
@@ -64,6 +74,60 @@ def test_detour_goes_behind_a_spectator_and_round_a_group() -> None:
     assert np.array_equal(detour(np.array([9.0, 5.0]), [], [], None, np.zeros((0, 2))), [9.0, 5.0])
     around = detour(goal, [], [Group(np.array([4.5, 0.7]), 1.0)], None, np.zeros((0, 2)))
     assert np.linalg.norm(around - [4.5, 0.7]) > 2.0
+
+
+def test_detour_passes_beside_a_standing_person_on_the_route() -> None:
+    goal, none = np.array([6.0, 0.0]), np.zeros((0, 2))
+    beside = detour(goal, [], [], None, none, standing=np.array([[3.0, 0.3]]))
+    assert abs(beside[0] - 3.0) < 1e-9 and beside[1] == pytest.approx(0.3 - DETOUR_CLEARANCE)  # the near side
+    ahead = detour(goal, [], [], None, none, standing=np.array([[3.0, 0.0]]))
+    assert ahead[1] == pytest.approx(-DETOUR_CLEARANCE)  # dead ahead: pass on the right
+    # nobody on the route, the person behind the robot, or standing at the goal: straight on
+    for person in ([3.0, 1.5], [-0.5, 0.1], [5.5, 0.2]):
+        assert np.array_equal(detour(goal, [], [], None, none, standing=np.array([person])), goal)
+    # two people on the route: round the nearer one first
+    two = detour(goal, [], [], None, none, standing=np.array([[4.0, -0.2], [2.0, 0.2]]))
+    assert two[0] == pytest.approx(2.0)
+
+
+def test_free_lengths_along_headings() -> None:
+    wall = np.stack([np.full(21, 2.0), np.linspace(-1.0, 1.0, 21)], axis=1)  # x = 2 m, |y| <= 1 m
+    headings = np.array([0.0, np.pi / 2, np.pi, np.arctan2(1.5, 2.0), np.arctan2(1.0, 2.0)])
+    free = free_lengths(wall, headings, 0.3, 5.0)
+    # ahead: the wall; sideways, behind, and 0.4 m clear of its end: free; at its end: (2, 0.7), the first
+    # point within 0.3 m of that heading
+    np.testing.assert_allclose(free, [2.0, 5.0, 5.0, 5.0, 2.10], atol=0.01)
+    assert free_lengths(np.zeros((0, 2)), np.array([0.3]), 0.3, 4.0)[0] == 4.0
+
+
+def test_round_obstacles_heads_past_a_box_and_keeps_a_free_route() -> None:
+    box = np.stack([np.full(11, 1.0), np.linspace(-0.5, 0.5, 11)], axis=1)  # 1 m ahead, 1 m wide
+    goal = np.array([5.0, 0.0])
+    way = round_obstacles(goal, box)
+    assert np.linalg.norm(way) == pytest.approx(GAP_FREE)
+    assert way[1] < 0  # symmetric: the right side
+    # the waypoint's corridor is free of the box
+    assert free_lengths(box, np.array([np.arctan2(way[1], way[0])]), 0.4, GAP_FREE)[0] >= GAP_FREE
+    assert np.array_equal(round_obstacles(goal, box + [0.0, 2.0]), goal)  # box beside the route
+    far = box + [ROUTE_LOOKAHEAD + 1.0, 0.0]
+    assert np.array_equal(round_obstacles(goal, far), goal)  # beyond the lookahead: the planner's business
+
+
+def test_stall_towards_a_social_goal_starts_an_escape() -> None:
+    agent = UsanAgent(context_source="oracle")
+    for _ in range(STALL_STEPS - 1):
+        agent._update_stall(0.0, has_social_goal=True)
+    assert agent._escape_steps == 0
+    agent._update_stall(0.3, has_social_goal=True)  # moving again: the count restarts
+    for _ in range(STALL_STEPS - 1):
+        agent._update_stall(0.0, has_social_goal=True)
+    agent._update_stall(0.0, has_social_goal=False)  # no social goal (e.g. waiting for a walker): no escape
+    assert agent._escape_steps == 0
+    for _ in range(STALL_STEPS):
+        agent._update_stall(0.0, has_social_goal=True)
+    assert agent._escape_steps == ESCAPE_STEPS
+    agent.reset()
+    assert agent._escape_steps == 0 and agent._stalled_steps == 0
 
 
 def test_social_goal_filter_ignores_a_one_frame_jump() -> None:
