@@ -304,7 +304,8 @@ def train_context(train_images: np.ndarray, train_labels: np.ndarray, val_images
                   lr: float = 1e-3, patience: int = 8, fc: Sequence[int] = DEFAULT_FC, dropout: float = 0.25,
                   augmentation: Augmentation | None = Augmentation(), max_steps: int | None = None,
                   max_seconds: float | None = None, on_best: Callable[[ContextCNN, dict[str, Any]], None] | None = None,
-                  threads: int = 2, lr_patience: int = 0, progress: bool = False) -> TrainResult:
+                  threads: int = 2, lr_patience: int = 0, progress: bool = False,
+                  init: ContextCNN | None = None) -> TrainResult:
     """Train a :class:`ContextCNN` on uint8 images (N, S, S, 3) with labels in CLASS_NAMES order.
 
     Args:
@@ -328,9 +329,15 @@ def train_context(train_images: np.ndarray, train_labels: np.ndarray, val_images
         lr_patience: Halve the learning rate after this many epochs without a better validation
             accuracy (counted from the last improvement or halving); 0 = constant rate.
         progress: Show tqdm bars.
+        init: Start from this trained network (its weights and input normalization; same input size
+            and fc widths) instead of He-initialized weights: to continue a run that hit its budget.
+            The optimizer state starts fresh, so pass the rate the run had reached as ``lr``.
 
     Returns:
         The best model (by validation accuracy, ties to the earlier epoch), its meta and the history.
+
+    Raises:
+        ValueError: For bad data, or an ``init`` network of another input size or fc widths.
     """
     from tqdm import tqdm
 
@@ -343,8 +350,16 @@ def train_context(train_images: np.ndarray, train_labels: np.ndarray, val_images
     torch.set_num_threads(threads)
     torch.manual_seed(seed)
     gen = torch.Generator().manual_seed(seed)
-    mean, std = channel_stats(train_images)
-    model = ContextCNN(size, fc=fc, dropout=dropout, mean=mean, std=std)
+    if init is None:
+        mean, std = channel_stats(train_images)
+        model = ContextCNN(size, fc=fc, dropout=dropout, mean=mean, std=std)
+    else:
+        if init.input_size != size or tuple(init.fc_widths) != tuple(fc):
+            raise ValueError(f"init network takes {init.input_size} px with fc {list(init.fc_widths)}, "
+                             f"the data {size} px with fc {list(fc)}")
+        mean, std = init.mean.flatten().tolist(), init.std.flatten().tolist()
+        model = ContextCNN(size, fc=fc, dropout=dropout, mean=mean, std=std)
+        model.load_state_dict(init.state_dict())
     optim = torch.optim.Adam(model.parameters(), lr=lr)
     x_all, y_all = torch.from_numpy(train_images), torch.from_numpy(train_labels)
     best_acc, best_state, best_epoch, stale, steps, lr_stale = -1.0, None, 0, 0, 0, 0

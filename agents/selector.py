@@ -17,7 +17,7 @@ import yaml
 
 from usan_gym.types import Context
 
-_TOP_KEYS = {"always", "contexts", "weights", "thresholds", "perception"}
+_TOP_KEYS = {"always", "contexts", "activity_zone", "weights", "thresholds", "perception"}
 
 
 @dataclass(frozen=True)
@@ -64,6 +64,7 @@ class SelectorConfig:
 
     always: tuple[str, ...]
     contexts: dict[Context, tuple[str, ...]]
+    activity_zone: tuple[str, ...] = ()  # added while an activity zone is sensed, whatever the room
     weights: dict[Context | None, dict[str, float]] = field(default_factory=dict)  # None: the default row
     thresholds: Thresholds = field(default_factory=Thresholds)
     perception: PerceptionRates = field(default_factory=PerceptionRates)
@@ -126,6 +127,7 @@ def selector_config_from_mapping(data: Any, known_objectives: Iterable[str],
     if unknown:
         raise _fail(source, unknown[0], f"unknown key (allowed: {sorted(_TOP_KEYS)})")
     always = _names(data.get("always", []), known, source, "always")
+    activity_zone = _names(data.get("activity_zone", []), known, source, "activity_zone")
     raw_contexts = data.get("contexts")
     if not isinstance(raw_contexts, Mapping):
         raise _fail(source, "contexts", "must map every context to a list of objectives")
@@ -145,7 +147,7 @@ def selector_config_from_mapping(data: Any, known_objectives: Iterable[str],
                 raise _fail(source, f"weights.{key}.{name}", f"must be a positive number, got {w!r}")
         weights[ctx] = {str(k): float(v) for k, v in table.items()}
     return SelectorConfig(
-        always=always, contexts=contexts, weights=weights,
+        always=always, contexts=contexts, activity_zone=activity_zone, weights=weights,
         thresholds=_dataclass_section(Thresholds, data.get("thresholds"), source, "thresholds"),
         perception=_dataclass_section(PerceptionRates, data.get("perception"), source, "perception"),
     )
@@ -188,7 +190,9 @@ class ObjectiveSelector:
     """Context -> cardinal objectives, from a :class:`SelectorConfig`.
 
     The visual context's objectives are always on; a sensed group (queue or O-formation) adds its
-    own. ``all_objectives=True`` switches every objective on in every context (an ablation).
+    own, and so does a sensed activity zone (a tracked person attending a tracked artwork or machine:
+    the table's ``activity_zone`` row). ``all_objectives=True`` switches every objective on in every
+    context (an ablation).
 
     "other" is the fallback, not a room one recognizes: a camera that faces a bare wall of a gallery
     for a second says "other" (or nothing with confidence), and the gallery's spectators are still
@@ -218,7 +222,7 @@ class ObjectiveSelector:
         return self._kept
 
     def select(self, visual: Context, visual_confidence: float, group: Context | None = None,
-               has_social_goal: bool = False) -> Selection:
+               has_social_goal: bool = False, has_activity_zone: bool = False) -> Selection:
         """Choose the objectives.
 
         Args:
@@ -227,6 +231,7 @@ class ObjectiveSelector:
                 (after the fallback hold, see the class docstring).
             group: A sensed group context (queue / o_formation) or None.
             has_social_goal: Whether a social goal is being pursued (else ``social_goal`` is left out).
+            has_activity_zone: Whether an activity zone is sensed (adds the ``activity_zone`` row).
         """
         cfg = self.config
         visual = self._held_visual(visual, visual_confidence >= cfg.thresholds.visual_confidence)
@@ -235,6 +240,8 @@ class ObjectiveSelector:
             names = list(cfg.always) + [n for ctx in cfg.contexts.values() for n in ctx]
         else:
             names = list(cfg.always) + [n for ctx in contexts for n in cfg.contexts[ctx]]
+            if has_activity_zone:
+                names += list(cfg.activity_zone)
         if not has_social_goal:
             names = [n for n in names if n != "social_goal"]
         objectives = tuple(dict.fromkeys(names))

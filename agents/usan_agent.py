@@ -384,14 +384,15 @@ class UsanAgent:
             if near_head <= th.join_goal_distance:
                 social = np.asarray(queue_join_point(members, goal), dtype=np.float64)
         social = self._social.update(social, self._odom)
-        selection = self.selector.select(visual, confidence, group_ctx, has_social_goal=social is not None)
+        zones = self._activity_zones(obs, people)
+        selection = self.selector.select(visual, confidence, group_ctx, has_social_goal=social is not None,
+                                         has_activity_zone=bool(zones))
         on = set(selection.objectives)
         target = None if social is None else self._staged_target(social)
         if target is not None and not self._staged:
             # On the way to the staging point, go round the group's circle and its members, not through.
             waypoint = detour(target[:2], [], groups, None, points, standing=people)
             target = np.array([waypoint[0], waypoint[1], target[2]])
-        zones = self._activity_zones(obs, people)
         queue = members if group_ctx is Context.QUEUE and social is None else None
         standing = people[np.hypot(*velocities.T) < STANDING_SPEED] if len(people) else None
         if target is not None:  # the planner drives to the social goal itself (see navigation_target)

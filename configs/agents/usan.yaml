@@ -10,6 +10,10 @@ contexts:
   queue: [personal_space, social_goal]
   vending_machine: [personal_space, activity_space]
   other: [personal_space]   # the paper's "sub-optimal traditional behaviour": goal, obstacles, personal space
+# A sensed activity zone (a tracked person within 3.2 m of a tracked artwork / vending machine) adds
+# these, whatever the room's label: like a sensed group, it is geometry the robot sees, and a frame of
+# the room read as "other" or "hallway" does not remove the spectator.
+activity_zone: [activity_space]
 # PaCcET weights: `default` for every context, then per context. With one trajectory picked per
 # cycle, PaCcET scores every Pareto-front point as a weighted mean of the weights (the front is mapped
 # onto the plane sum = 1), so the choice goes to the front point that gives up the lowest-weighted

@@ -113,6 +113,21 @@ def test_channel_shuffle_permutes_channels_and_saturation_keeps_grey() -> None:
     assert not torch.allclose(sat, mid)
 
 
+def test_training_continues_from_an_init_network(tiny_data: object) -> None:
+    ds = tiny_data
+    kw = dict(epochs=1, seed=0, batch_size=8, patience=100, dropout=0.0, augmentation=None)
+    first = train_context(ds.images, ds.labels, ds.images, ds.labels, lr=2e-3, **kw)
+    x = torch.from_numpy(ds.images[:4]).permute(0, 3, 1, 2).float() / 255.0
+    # with a zero rate the continued network is the init network, normalization included
+    same = train_context(ds.images, ds.labels, ds.images, ds.labels, lr=0.0, init=first.model, **kw)
+    torch.testing.assert_close(same.model.predict_proba(x), first.model.predict_proba(x))
+    torch.testing.assert_close(same.model.mean, first.model.mean)
+    moved = train_context(ds.images, ds.labels, ds.images, ds.labels, lr=2e-3, init=first.model, **kw)
+    assert not torch.allclose(moved.model.predict_proba(x), first.model.predict_proba(x))
+    with pytest.raises(ValueError, match="init network"):
+        train_context(ds.images, ds.labels, ds.images, ds.labels, init=ContextCNN(64), **kw)
+
+
 def test_training_lowers_the_loss_and_is_seeded(tiny_data: object) -> None:
     ds = tiny_data
     kw = dict(epochs=8, seed=0, batch_size=8, lr=2e-3, patience=100, dropout=0.0, augmentation=None)

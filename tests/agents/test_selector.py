@@ -57,6 +57,19 @@ def test_fallback_hold_keeps_a_room_context_through_a_few_frames_of_other() -> N
                    Context.HALLWAY, Context.OTHER]
 
 
+def test_a_sensed_activity_zone_adds_its_objectives_in_any_room() -> None:
+    sel = _selector()
+    assert "activity_space" not in sel.select(Context.HALLWAY, 0.9).objectives
+    with_zone = sel.select(Context.HALLWAY, 0.9, has_activity_zone=True).objectives
+    assert {"activity_space", "right_side"} <= set(with_zone)
+    assert with_zone.count("activity_space") == 1
+    assert sel.select(Context.ART_GALLERY, 0.9, has_activity_zone=True).objectives.count("activity_space") == 1
+    data = _shipped()
+    data["activity_zone"] = ["no_such_objective"]
+    with pytest.raises(ValueError, match="activity_zone"):
+        selector_config_from_mapping(data, KNOWN, "usan.yaml")
+
+
 def test_all_objectives_ablation() -> None:
     s = _selector(all_objectives=True).select(Context.OTHER, 0.9, has_social_goal=True)
     assert set(s.objectives) == set(KNOWN)

@@ -69,6 +69,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        help="probability of a random RGB channel permutation per image (0 = off)")
     train.add_argument("--max-minutes", type=float, default=None,
                        help="wall-clock budget: stop after the epoch that passes it (the best epoch is kept)")
+    train.add_argument("--init", default=None,
+                       help="start from this checkpoint's weights (continue a run; same input size and fc)")
     train.add_argument("--out", required=True, help="checkpoint file (.pt); a .json with the metrics is written too")
     train.set_defaults(func=cmd_train_context)
 
@@ -97,7 +99,7 @@ def cmd_dataset_images(args: argparse.Namespace) -> int:
 
 def cmd_train_context(args: argparse.Namespace) -> int:
     """Train the CNN and write the checkpoint plus a JSON with its metrics and history."""
-    from usan_gym.agents.context_cnn import Augmentation, evaluate, save_checkpoint, train_context
+    from usan_gym.agents.context_cnn import Augmentation, evaluate, load_checkpoint, save_checkpoint, train_context
     from usan_gym.image_dataset import load_dataset
 
     if args.data is None and (args.train is None or args.val is None):
@@ -105,18 +107,27 @@ def cmd_train_context(args: argparse.Namespace) -> int:
     train_dir = Path(args.train or Path(args.data) / "train")
     val_dir = Path(args.val or Path(args.data) / "val")
     train, val = load_dataset(train_dir), load_dataset(val_dir)
+    init = None
+    if args.init is not None:
+        init, init_meta = load_checkpoint(args.init, input_size=int(train.images.shape[1]))
+        if Path(args.init).resolve() == Path(args.out).resolve():
+            raise ValueError(f"--init and --out are the same file ({args.out}); write the continued run elsewhere")
     t0 = time.perf_counter()
     aug = Augmentation(brightness=args.color_jitter, contrast=args.color_jitter, saturation=args.saturation_jitter,
                        channel_shuffle=args.channel_shuffle)
     result = train_context(train.images, train.labels, val.images, val.labels, epochs=args.epochs, seed=args.seed,
                            batch_size=args.batch_size, lr=args.lr, patience=args.patience, dropout=args.dropout,
-                           augmentation=aug, progress=True, lr_patience=args.lr_patience,
+                           augmentation=aug, progress=True, lr_patience=args.lr_patience, init=init,
                            on_best=lambda m, meta: save_checkpoint(m, meta, args.out),
                            max_seconds=None if args.max_minutes is None else 60.0 * args.max_minutes)
     wall = time.perf_counter() - t0
     meta = result.meta
     meta["train_wall_clock_s"] = round(wall, 1)
     meta["lr_patience"] = args.lr_patience
+    if init is not None:
+        meta["init"] = {"checkpoint": str(args.init), "seed": init_meta.get("seed"), "epochs": init_meta.get("epochs"),
+                        "best_epoch": init_meta.get("best_epoch"),
+                        "val_accuracy": init_meta.get("metrics", {}).get("val_accuracy")}
     meta["data"] = {"train": str(train_dir), "val": str(val_dir), "train_size": len(train), "val_size": len(val)}
     meta["metrics"]["val"] = evaluate(result.model, val.images, val.labels)
     out = save_checkpoint(result.model, meta, args.out)
