@@ -52,6 +52,9 @@ ARRIVAL_TURN_GAIN = 2.0
 STAGE_DISTANCE, STAGE_RADIUS = 1.0, 0.45
 #: Detours pass this far beyond a person / a group's circle / a queue's end [m]; route samples.
 DETOUR_CLEARANCE, DETOUR_SAMPLES = 1.2, 50
+#: A detour point this close to the robot is reached [m]: the route goes on to the goal (or the next
+#: conflict), else a zone whose person stands still keeps the robot parked on its detour point.
+DETOUR_REACHED = 0.5
 #: A person slower than this stands [m/s]; a route passing a standing person's centre closer than
 #: STANDING_PASS [m] goes round them, unless the goal is within STANDING_GOAL [m] of them.
 STANDING_SPEED, STANDING_PASS, STANDING_GOAL = 0.2, 0.9, 1.0
@@ -87,7 +90,8 @@ def detour(goal: np.ndarray, zones: list[tuple[np.ndarray, np.ndarray, np.ndarra
     (the polyline of its members) -> round the end with more free space; past a standing person closer
     than ``STANDING_PASS`` -> ``DETOUR_CLEARANCE`` beside them on the near side (the planner's personal
     space cost ranks below the goal, so without this a person standing on the route is pushed against,
-    and the robot stalls there). The first conflict is taken.
+    and the robot stalls there). The first conflict whose detour point is not reached yet (farther than
+    ``DETOUR_REACHED``) is taken.
 
     Args:
         goal: (2,) goal [m].
@@ -100,14 +104,18 @@ def detour(goal: np.ndarray, zones: list[tuple[np.ndarray, np.ndarray, np.ndarra
     for polygon, obj, person in zones:
         if _segment_hits_polygon(goal, polygon):
             away = person - obj
-            return person + DETOUR_CLEARANCE * away / max(float(np.linalg.norm(away)), 1e-9)
+            point = person + DETOUR_CLEARANCE * away / max(float(np.linalg.norm(away)), 1e-9)
+            if np.linalg.norm(point) >= DETOUR_REACHED:
+                return point
     for group in groups:
         closest, dist = closest_point_on_segments(group.center[None], np.array([[np.zeros(2), goal]]))
         if dist[0] < group.radius + DETOUR_CLEARANCE / 2:
             side = closest[0] - group.center
             if np.linalg.norm(side) < 1e-6:
                 side = np.array([-goal[1], goal[0]])
-            return group.center + (group.radius + DETOUR_CLEARANCE) * side / np.linalg.norm(side)
+            point = group.center + (group.radius + DETOUR_CLEARANCE) * side / np.linalg.norm(side)
+            if np.linalg.norm(point) >= DETOUR_REACHED:
+                return point
     if queue is not None and len(queue) >= 2:
         order = np.argsort(queue @ queue_axis(queue))
         line = queue[order]
@@ -115,7 +123,9 @@ def detour(goal: np.ndarray, zones: list[tuple[np.ndarray, np.ndarray, np.ndarra
         if np.any(crossing):
             axis = (line[-1] - line[0]) / max(float(np.linalg.norm(line[-1] - line[0])), 1e-9)
             ends = np.array([line[0] - DETOUR_CLEARANCE * axis, line[-1] + DETOUR_CLEARANCE * axis])
-            return ends[int(np.argmax([_clearance(e, scan_points) for e in ends]))]
+            point = ends[int(np.argmax([_clearance(e, scan_points) for e in ends]))]
+            if np.linalg.norm(point) >= DETOUR_REACHED:
+                return point
     if standing is not None and len(standing):
         return _round_standing(goal, np.asarray(standing, dtype=np.float64).reshape(-1, 2))
     return goal
@@ -190,10 +200,12 @@ class SocialGoalFilter:
 
     A group seen partly (a missed member, an occlusion) gives a goal that jumps. New estimates within
     ``JUMP`` of the held goal are blended in (exponential average, rate ``ALPHA``); a jump is accepted
-    only after ``CONFIRM`` consecutive estimates agree on it. Without an estimate the goal is held.
+    only after ``CONFIRM`` consecutive estimates agree on it. Without an estimate the goal is held, for
+    at most ``MISSING`` updates in a row: a queue that has dissolved (everyone served) must not keep
+    the robot waiting at its old tail.
     """
 
-    ALPHA, JUMP, CONFIRM = 0.3, 0.8, 5
+    ALPHA, JUMP, CONFIRM, MISSING = 0.3, 0.8, 5, 50
 
     def __init__(self) -> None:
         self.reset()
@@ -203,9 +215,13 @@ class SocialGoalFilter:
         self.goal: np.ndarray | None = None  # (x, y, yaw) in the odometry frame
         self._pending: np.ndarray | None = None
         self._count = 0
+        self._missing = 0
 
     def update(self, estimate: np.ndarray | None, odom: np.ndarray) -> np.ndarray | None:
         """Blend ``estimate`` (robot frame, or None) in; return the held goal in the robot frame."""
+        self._missing = 0 if estimate is not None else self._missing + 1
+        if self._missing >= self.MISSING:
+            self.reset()
         if estimate is not None:
             new = np.array([*frame_to_world(estimate[:2], odom), float(wrap_angle(estimate[2] + odom[2]))])
             if self.goal is None:

@@ -17,6 +17,7 @@ from usan_gym.agents.usan_agent import (
     ROUTE_LOOKAHEAD,
     STALL_STEPS,
     SocialGoalFilter,
+    activity_zone,
     detour,
     free_lengths,
     round_obstacles,
@@ -74,6 +75,12 @@ def test_detour_goes_behind_a_spectator_and_round_a_group() -> None:
     assert np.array_equal(detour(np.array([9.0, 5.0]), [], [], None, np.zeros((0, 2))), [9.0, 5.0])
     around = detour(goal, [], [Group(np.array([4.5, 0.7]), 1.0)], None, np.zeros((0, 2)))
     assert np.linalg.norm(around - [4.5, 0.7]) > 2.0
+    # standing on the detour point behind the spectator: it is reached, the route goes on to the goal
+    obj, person, ahead = np.array([3.1, 0.0]), np.array([1.2, 0.0]), np.array([6.0, 0.0])
+    assert np.array_equal(detour(ahead, [(activity_zone(obj, person), obj, person)], [], None, np.zeros((0, 2))),
+                          ahead)
+    farther = [(activity_zone(obj + 1.0, person + 1.0), obj + 1.0, person + 1.0)]  # not reached yet: detour
+    assert np.linalg.norm(detour(ahead + 1.0, farther, [], None, np.zeros((0, 2))) - [1.0, 1.0]) < 1e-9
 
 
 def test_detour_passes_beside_a_standing_person_on_the_route() -> None:
@@ -139,6 +146,15 @@ def test_social_goal_filter_ignores_a_one_frame_jump() -> None:
     for _ in range(SocialGoalFilter.CONFIRM):
         held = f.update(np.array([6.0, 2.0, 1.0]), odom)
     assert np.allclose(held[:2], [6.0, 2.0])
+
+
+def test_social_goal_filter_forgets_a_goal_missing_for_long() -> None:
+    f, odom = SocialGoalFilter(), np.zeros(3)
+    f.update(np.array([3.0, 0.0, 0.0]), odom)
+    for _ in range(SocialGoalFilter.MISSING - 1):
+        assert f.update(None, odom) is not None  # held through a few missed frames
+    assert f.update(None, odom) is None  # then forgotten
+    assert np.allclose(f.update(np.array([2.0, 1.0, 0.5]), odom), [2.0, 1.0, 0.5])  # a new goal is taken at once
 
 
 def test_usan_agent_imports_without_pybullet() -> None:
