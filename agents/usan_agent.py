@@ -16,7 +16,7 @@ passes through :meth:`observe_info` (the ablation); the geometry still comes fro
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from typing import Any
 
 import numpy as np
@@ -101,21 +101,29 @@ def detour(goal: np.ndarray, zones: list[tuple[np.ndarray, np.ndarray, np.ndarra
         scan_points: (M, 2) laser points, to prefer the open end of a queue.
         standing: (P, 2) standing people (None: none), nearest first or in any order.
     """
+    point = next((p for p in _social_detours(goal, zones, groups, queue, scan_points)
+                  if np.linalg.norm(p) >= DETOUR_REACHED), None)
+    if point is not None:
+        return point
+    if standing is not None and len(standing):
+        return _round_standing(goal, np.asarray(standing, dtype=np.float64).reshape(-1, 2))
+    return goal
+
+
+def _social_detours(goal: np.ndarray, zones: list[tuple[np.ndarray, np.ndarray, np.ndarray]], groups: list[Group],
+                    queue: np.ndarray | None, scan_points: np.ndarray) -> Iterator[np.ndarray]:
+    """Detour points (2,) for the zones, O-spaces and the queue the straight route conflicts with, in order."""
     for polygon, obj, person in zones:
         if _segment_hits_polygon(goal, polygon):
             away = person - obj
-            point = person + DETOUR_CLEARANCE * away / max(float(np.linalg.norm(away)), 1e-9)
-            if np.linalg.norm(point) >= DETOUR_REACHED:
-                return point
+            yield person + DETOUR_CLEARANCE * away / max(float(np.linalg.norm(away)), 1e-9)
     for group in groups:
         closest, dist = closest_point_on_segments(group.center[None], np.array([[np.zeros(2), goal]]))
         if dist[0] < group.radius + DETOUR_CLEARANCE / 2:
             side = closest[0] - group.center
             if np.linalg.norm(side) < 1e-6:
                 side = np.array([-goal[1], goal[0]])
-            point = group.center + (group.radius + DETOUR_CLEARANCE) * side / np.linalg.norm(side)
-            if np.linalg.norm(point) >= DETOUR_REACHED:
-                return point
+            yield group.center + (group.radius + DETOUR_CLEARANCE) * side / np.linalg.norm(side)
     if queue is not None and len(queue) >= 2:
         order = np.argsort(queue @ queue_axis(queue))
         line = queue[order]
@@ -123,12 +131,7 @@ def detour(goal: np.ndarray, zones: list[tuple[np.ndarray, np.ndarray, np.ndarra
         if np.any(crossing):
             axis = (line[-1] - line[0]) / max(float(np.linalg.norm(line[-1] - line[0])), 1e-9)
             ends = np.array([line[0] - DETOUR_CLEARANCE * axis, line[-1] + DETOUR_CLEARANCE * axis])
-            point = ends[int(np.argmax([_clearance(e, scan_points) for e in ends]))]
-            if np.linalg.norm(point) >= DETOUR_REACHED:
-                return point
-    if standing is not None and len(standing):
-        return _round_standing(goal, np.asarray(standing, dtype=np.float64).reshape(-1, 2))
-    return goal
+            yield ends[int(np.argmax([_clearance(e, scan_points) for e in ends]))]
 
 
 def free_lengths(points: np.ndarray, headings: np.ndarray, half_width: float, cap: float) -> np.ndarray:

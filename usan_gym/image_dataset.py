@@ -17,11 +17,9 @@ Every view then has to show its class (the visible-label rule, :func:`shows_clas
 segmentation buffer): a gallery / vending view keeps only when its own landmark covers at least
 :data:`MIN_VISIBLE_FRACTION` of the image (5 % for an artwork, 8 % for a machine), an "other" view only
 when room furniture (anything of kind ``furniture`` but picture frames and doors: kitchen, living and
-dining pieces, lobby benches) covers 8 %, and
-no view shows a landmark or room furniture of another class on more than :data:`MAX_FOREIGN_FRACTION`
-(a hallway shows neither). A bare
-wall is the same picture in every room and would be label noise, as a photo of a kitchen that shows
-no kitchen would be.
+dining pieces, lobby benches) covers 8 %, and no view shows a landmark or room furniture of another
+class on more than :data:`MAX_FOREIGN_FRACTION` (a hallway shows neither). A bare wall is the same
+picture in every room and would be label noise, as a photo of a kitchen that shows no kitchen would be.
 
 Candidate positions keep 0.4 m from every obstacle face and 1 m from every person, and no person
 stands within 0.45 m of the line of sight to a landmark (a spectator or a queue must not hide the
