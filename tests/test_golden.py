@@ -1,0 +1,36 @@
+"""Behaviour pinned by golden files (``tests/golden``): a refactor must reproduce them to the last digit.
+
+Regenerate with ``python tests/golden/make_golden.py`` only in a commit that means to change behaviour,
+and say so in that commit.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+import usan_gym
+
+GOLDEN = Path(__file__).resolve().parent / "golden"
+sys.path.insert(0, str(GOLDEN))
+
+from golden import GOLDEN_SEED, golden_agents, golden_summary, rollout_hash  # noqa: E402
+
+
+@pytest.mark.parametrize("env_id", usan_gym.ENV_IDS)
+def test_rollout_matches_the_golden_hash(env_id: str) -> None:
+    expected = json.loads((GOLDEN / "rollouts.json").read_text())
+    assert rollout_hash(env_id) == expected[env_id]
+
+
+@pytest.mark.slow
+def test_evaluation_summary_matches_the_golden_file() -> None:
+    expected = json.loads((GOLDEN / "summary.json").read_text())
+    assert expected["seed"] == GOLDEN_SEED
+    got = golden_summary(list(usan_gym.ENV_IDS), golden_agents(), GOLDEN_SEED, workers=2)
+    assert [(r["env"], r["agent"]) for r in got["rows"]] == [(r["env"], r["agent"]) for r in expected["rows"]]
+    for mine, theirs in zip(got["rows"], expected["rows"], strict=True):
+        assert mine == theirs, f"{mine['env']} {mine['agent']} differs"
