@@ -38,6 +38,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
+from tqdm import tqdm
 
 from usan_gym.types import VISUAL_CONTEXTS, Context
 
@@ -339,8 +340,6 @@ def train_context(train_images: np.ndarray, train_labels: np.ndarray, val_images
     Raises:
         ValueError: For bad data, or an ``init`` network of another input size or fc widths.
     """
-    from tqdm import tqdm
-
     train_labels, val_labels = np.asarray(train_labels, np.int64), np.asarray(val_labels, np.int64)
     _check_set(train_images, train_labels, "train")
     _check_set(val_images, val_labels, "val")

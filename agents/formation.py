@@ -88,6 +88,7 @@ def group_people(positions: np.ndarray, link_distance: float = LINK_DISTANCE) ->
     Raises:
         ValueError: Wrong shape, NaN/inf, or a non-positive ``link_distance``.
     """
+    # lazy: scipy's submodules cost ~0.2 s to import; loaded on first use
     from scipy.sparse.csgraph import connected_components
 
     pts = _as_points(positions, "positions")
@@ -122,6 +123,7 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
     Returns:
         The hull polygon; an empty (0, 2) array when n < 3 or the points are collinear.
     """
+    # lazy: scipy's submodules cost ~0.2 s to import; loaded on first use
     from scipy.spatial import ConvexHull, QhullError
 
     pts = _as_points(points)
@@ -366,6 +368,7 @@ class FormationClassifier:
         Raises:
             ValueError: Bad shapes, NaN, unknown labels or a missing class.
         """
+        # lazy: scikit-learn costs ~0.5 s to import; only fitting needs it
         from sklearn.model_selection import StratifiedKFold, cross_val_predict
         from sklearn.pipeline import make_pipeline
         from sklearn.preprocessing import StandardScaler

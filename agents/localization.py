@@ -435,6 +435,7 @@ class ObjectTracker:
         empty = np.zeros(0, dtype=np.int64)
         if len(cls) == 0 or len(self._cls) == 0:
             return empty, empty
+        # lazy: scipy's submodules cost ~0.2 s to import; loaded on first use
         from scipy.optimize import linear_sum_assignment
 
         dist = np.linalg.norm(self._xy[:, None, :] - xy[None, :, :], axis=-1)

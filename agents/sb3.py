@@ -204,6 +204,7 @@ class UsanFeaturesExtractor(BaseFeaturesExtractor):
 
 
 def _algo_class(algo: str) -> type:
+    # lazy: stable_baselines3 pulls in torch; only RL code needs it
     from stable_baselines3 import PPO, SAC
 
     if algo not in ALGOS:
@@ -379,8 +380,10 @@ def build_policy(algo: str, observation_space: spaces.Space, action_space: space
                  policy_kwargs: Mapping[str, Any]) -> Any:
     """A fresh SB3 ``MultiInputPolicy`` of ``algo`` (weights to be loaded), on the CPU."""
     if algo == "ppo":
+        # lazy: stable_baselines3 pulls in torch; only RL code needs it
         from stable_baselines3.common.policies import MultiInputActorCriticPolicy as policy_class
     elif algo == "sac":
+        # lazy: stable_baselines3 pulls in torch; only RL code needs it
         from stable_baselines3.sac.policies import MultiInputPolicy as policy_class
     else:
         raise ValueError(f"unknown algo {algo!r}; available: {list(ALGOS)}")

@@ -15,6 +15,7 @@ from typing import Any
 
 import yaml
 
+from usan_gym.agents.objectives import OBJECTIVES
 from usan_gym.types import Context
 
 _TOP_KEYS = {"always", "contexts", "activity_zone", "weights", "thresholds", "perception"}
@@ -155,8 +156,6 @@ def selector_config_from_mapping(data: Any, known_objectives: Iterable[str],
 
 def load_selector_config(path: str | Path | None = None) -> SelectorConfig:
     """Load the shipped table (``usan_gym/configs/agents/usan.yaml``) or a YAML file."""
-    from usan_gym.agents.objectives import OBJECTIVES
-
     if path is None:
         source = "usan_gym/configs/agents/usan.yaml"
         text = resources.files("usan_gym.configs.agents").joinpath("usan.yaml").read_text()

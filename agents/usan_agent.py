@@ -31,6 +31,7 @@ from usan_gym.geometry import (
 )
 from usan_gym.types import VISUAL_CONTEXTS, Context, RobotLimits
 
+from .context_cnn import ContextClassifier
 from .formation import FormationClassifier, group_people
 from .localization import ObjectTracker, integrate_odometry
 from .planner import DWA_OBJECTIVES, DWA_WEIGHTS, PaccetPlanner, PlanRecord
@@ -296,7 +297,6 @@ class UsanAgent:
         # No reversing: the laser does not see behind the robot.
         self.planner = PaccetPlanner(self.limits, allow_reverse=False)
         if context_classifier is None and context_source == "perceived":
-            from .context_cnn import ContextClassifier
 
             perception = self.config.perception
             context_classifier = ContextClassifier.pretrained(window=perception.smoothing_window,

@@ -29,6 +29,7 @@ from .layout import Layout
 from .layouts import build_layout
 from .metrics import EpisodeMetrics
 from .people import Crowd
+from .render import TopDownRenderer
 from .state import WorldState
 from .tracking import PeopleTracker, detections_from_segmentation
 from .world import World
@@ -319,7 +320,6 @@ class SocialNavEnv(gym.Env):
             return None
         if self.state is None:
             raise RuntimeError("call reset() before render()")
-        from .render import TopDownRenderer
 
         if self._renderer is None:
             xmin, ymin, xmax, ymax = self.layout.bounds
@@ -343,6 +343,7 @@ class SocialNavEnv(gym.Env):
         return image
 
     def _show(self, frame: np.ndarray) -> None:
+        # lazy: matplotlib costs ~0.3 s to import; only figures need it
         import matplotlib.pyplot as plt
 
         if self._window is None:
@@ -360,6 +361,7 @@ class SocialNavEnv(gym.Env):
         self._closed = True
         self.world.close()
         if self._window is not None:
+            # lazy: matplotlib costs ~0.3 s to import; only figures need it
             import matplotlib.pyplot as plt
 
             plt.close(self._window.figure)

@@ -41,7 +41,7 @@ def test_bench_env_json_keys(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_bench_planner_keys() -> None:
-    from usan_gym.bench import bench_planner
+    from usan_gym.experiments.bench import bench_planner
 
     result = bench_planner(repeats=3)
     assert result["planner_samples"] == 400 and len(result["planner_objectives"]) == 8

@@ -4,7 +4,8 @@ import csv
 import json
 from pathlib import Path
 
-from usan_gym.evaluate import Job, evaluate, run_local
+from usan_gym.experiments.evaluate import evaluate
+from usan_gym.experiments.jobs import Job, run_local
 
 
 def test_evaluate_one_short_episode_writes_its_files(tmp_path: Path) -> None:

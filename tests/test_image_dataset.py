@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from usan_gym.image_dataset import (
+from usan_gym.datasets.images import (
     CLASS_NAMES,
     MAX_FOREIGN_FRACTION,
     MIN_VISIBLE_FRACTION,
@@ -62,8 +62,8 @@ def test_visible_label_rule() -> None:
 
 def test_every_image_shows_its_class(tiny: object) -> None:
     """Re-render each pose's segmentation: each image shows its class's content and no other class's."""
+    from usan_gym.datasets.images import CONTENT_INDEX, _content_table, scenario_overrides
     from usan_gym.envs.social_nav_env import SocialNavEnv
-    from usan_gym.image_dataset import CONTENT_INDEX, _content_table, scenario_overrides
 
     ds = tiny
     for i in np.linspace(0, len(ds) - 1, 12).astype(int):
@@ -156,7 +156,7 @@ def test_save_load_round_trip_and_corrupt_files(tiny: object, tmp_path: Path) ->
 
 
 def test_dataset_images_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from usan_gym.commands.context import register
+    from usan_gym.cli.context import register
 
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers())
@@ -170,8 +170,8 @@ def test_dataset_images_command(tmp_path: Path, capsys: pytest.CaptureFixture[st
 
 @pytest.mark.parametrize("scenario", ["art_gallery", "other"])
 def test_content_table_maps_boxes_to_their_class_content(scenario: str) -> None:
+    from usan_gym.datasets.images import _content_table
     from usan_gym.envs.social_nav_env import SocialNavEnv
-    from usan_gym.image_dataset import _content_table
 
     env = SocialNavEnv(scenario, observe=["velocity"])
     try:

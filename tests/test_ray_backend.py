@@ -7,8 +7,9 @@ import sys
 import numpy as np
 import pytest
 
-from usan_gym.evaluate import Job, evaluate
-from usan_gym.ray_backend import INSTALL_HINT, RayUnavailableError, run_ray
+from usan_gym.experiments.evaluate import evaluate
+from usan_gym.experiments.jobs import Job
+from usan_gym.experiments.ray_backend import INSTALL_HINT, RayUnavailableError, run_ray
 
 # Random-agent Hallway episodes 8 and 9 are short (about 60 and 50 steps).
 ENV, AGENT, SEED, EPISODES = "usan/Hallway-v0", "random", 8, 2

@@ -28,7 +28,7 @@ from usan_gym.types import Context
 
 @pytest.fixture(scope="module")
 def tiny_data() -> object:
-    from usan_gym.image_dataset import generate_images
+    from usan_gym.datasets.images import generate_images
 
     return generate_images("train", 8, size=32, seed=5, poses_per_reset=2)
 
@@ -251,7 +251,7 @@ def test_classifier_resizes_any_image() -> None:
 
 
 def test_shipped_model_classifies_fresh_renders() -> None:
-    from usan_gym.image_dataset import generate_images
+    from usan_gym.datasets.images import generate_images
 
     assert default_model_path().is_file(), "agents/models/context_cnn.pt must ship with the package"
     clf = ContextClassifier.pretrained(window=1)
@@ -262,8 +262,9 @@ def test_shipped_model_classifies_fresh_renders() -> None:
 
 
 def test_train_and_eval_commands(tiny_data: object, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from usan_gym.commands.context import cnn_inference_ms, register
-    from usan_gym.image_dataset import save_dataset
+    from usan_gym.cli.context import register
+    from usan_gym.datasets.images import save_dataset
+    from usan_gym.experiments.bench import cnn_inference_ms
 
     save_dataset(tiny_data, tmp_path / "data" / "train")
     save_dataset(tiny_data, tmp_path / "data" / "val")
@@ -291,7 +292,7 @@ def test_train_and_eval_commands(tiny_data: object, tmp_path: Path, capsys: pyte
 
 
 def test_measure_flicker_on_a_short_drive() -> None:
-    from usan_gym.commands.context import measure_flicker
+    from usan_gym.experiments.perception import measure_flicker
 
     out = measure_flicker(steps=30, seed=0, windows=(1, 5))
     assert out["steps"] == 30 and out["seconds"] == pytest.approx(30 * 0.1)

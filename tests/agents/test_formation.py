@@ -15,7 +15,7 @@ from usan_gym.agents.formation import (
     group_people,
     linearity,
 )
-from usan_gym.formation_data import generate_formations, stratified_split
+from usan_gym.datasets.formations import generate_formations, stratified_split
 
 
 def ring(n: int, radius: float = 1.0, phase: float = 0.0) -> np.ndarray:
@@ -218,7 +218,7 @@ def test_platt_is_finite_on_separable_data():
 
 
 def test_train_formation_command_writes_a_loadable_model(tmp_path, capsys):
-    from usan_gym.commands.formation import register
+    from usan_gym.cli.formation import register
 
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers())

@@ -129,7 +129,7 @@ def test_artwork_localized_within_tolerance_in_the_gallery():
     import gymnasium as gym
 
     import usan_gym  # noqa: F401
-    from usan_gym.formation_data import _steer
+    from usan_gym.experiments.perception import _steer
     from usan_gym.geometry import world_to_frame
 
     env = gym.make("usan/ArtGallery-v0",

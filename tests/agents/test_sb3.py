@@ -25,7 +25,7 @@ from usan_gym.agents.sb3 import (
     space_from_json,
     space_to_json,
 )
-from usan_gym.commands.train import learning_curve, make_env, register, train
+from usan_gym.training.sb3 import learning_curve, make_env, register, train
 
 SMALL = {"sensors": {"camera": {"width": 16, "height": 16}, "laser": {"beams": 31}},
          "task": {"max_episode_steps": 40}}
@@ -363,7 +363,7 @@ def test_sb3_module_imports_without_the_simulator() -> None:
 
 
 def test_training_rate_function_measures_env_steps() -> None:
-    from usan_gym.commands.train import ppo_training_steps_per_s
+    from usan_gym.training.sb3 import ppo_training_steps_per_s
 
     rate = ppo_training_steps_per_s(image=False, seconds=1.0, subprocess=False)
     assert 1.0 < rate < 1e5

@@ -22,7 +22,7 @@ from usan_gym.agents.usan_agent import (
     free_lengths,
     round_obstacles,
 )
-from usan_gym.runner import run_episode
+from usan_gym.experiments.runner import run_episode
 
 SHORT = {"task": {"max_episode_steps": 25}}
 

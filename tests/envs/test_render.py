@@ -22,8 +22,8 @@ from usan_gym.envs.render import (
     queue_tail,
 )
 from usan_gym.envs.state import WorldState
+from usan_gym.experiments.video import save_animation
 from usan_gym.types import Context
-from usan_gym.video import save_animation
 
 ROBOT_R = 0.26
 PERSON_R = 0.25

@@ -1,7 +1,7 @@
 """CLI for the visual context CNN: ``dataset images``, ``train-context``, ``eval-context``.
 
 * ``usan-gym dataset images --per-class N --size 64 --split train --seed S --out DIR`` renders a dataset
-  (format: :mod:`usan_gym.image_dataset`);
+  (format: :mod:`usan_gym.datasets.images`);
 * ``usan-gym train-context --data DIR --epochs E --seed S --out FILE`` trains the paper's CNN on
   ``DIR/train`` with early stopping on ``DIR/val`` (or on ``--train`` / ``--val`` folders);
 * ``usan-gym eval-context [--model FILE] --data DIR [--json]`` prints the paper's Table II layout
@@ -15,12 +15,20 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+from usan_gym.agents.context_cnn import (
+    Augmentation,
+    default_model_path,
+    evaluate,
+    load_checkpoint,
+    save_checkpoint,
+    train_context,
+)
+from usan_gym.datasets.images import SPLITS, generate_images, load_dataset, save_dataset
+from usan_gym.experiments.plots import save_confusion_png
 
 
 # ----------------------------------------------------------------------------- registration
@@ -38,8 +46,6 @@ def _dataset_subparsers(sub: argparse._SubParsersAction) -> argparse._SubParsers
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``dataset images``, ``train-context`` and ``eval-context`` to the ``usan-gym`` parser."""
-    from usan_gym.image_dataset import SPLITS
-
     images = _dataset_subparsers(sub).add_parser(
         "images", help="render robot-camera images of the visual contexts (NPZ + manifest.json)")
     images.add_argument("--per-class", type=int, required=True, help="images per class")
@@ -86,8 +92,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 # ----------------------------------------------------------------------------- handlers
 def cmd_dataset_images(args: argparse.Namespace) -> int:
     """Render and save an image dataset."""
-    from usan_gym.image_dataset import generate_images, save_dataset
-
     t0 = time.perf_counter()
     ds = generate_images(args.split, args.per_class, size=args.size, seed=args.seed,
                          poses_per_reset=args.poses_per_reset, progress=True)
@@ -99,9 +103,6 @@ def cmd_dataset_images(args: argparse.Namespace) -> int:
 
 def cmd_train_context(args: argparse.Namespace) -> int:
     """Train the CNN and write the checkpoint plus a JSON with its metrics and history."""
-    from usan_gym.agents.context_cnn import Augmentation, evaluate, load_checkpoint, save_checkpoint, train_context
-    from usan_gym.image_dataset import load_dataset
-
     if args.data is None and (args.train is None or args.val is None):
         raise ValueError("train-context needs --data DIR (with train/ and val/) or both --train and --val")
     train_dir = Path(args.train or Path(args.data) / "train")
@@ -142,9 +143,6 @@ def cmd_train_context(args: argparse.Namespace) -> int:
 
 def cmd_eval_context(args: argparse.Namespace) -> int:
     """Evaluate a checkpoint on a dataset: Table II, confusion matrix PNG, optional JSON."""
-    from usan_gym.agents.context_cnn import default_model_path, evaluate, load_checkpoint
-    from usan_gym.image_dataset import load_dataset
-
     model_path = Path(args.model) if args.model else default_model_path()
     model, _ = load_checkpoint(model_path)
     ds = load_dataset(args.data)
@@ -171,141 +169,11 @@ def format_table(report: dict[str, Any], title: str = "") -> str:
     return "\n".join(lines)
 
 
-def save_confusion_png(report: dict[str, Any], path: str | Path, title: str = "") -> Path:
-    """Confusion matrix as row percentages (C_ij = % of class i predicted as j), like the paper's figure."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    cm = np.asarray(report["confusion"], dtype=np.float64)
-    pct = 100.0 * cm / np.maximum(cm.sum(axis=1, keepdims=True), 1.0)
-    classes = report["classes"]
-    fig, ax = plt.subplots(figsize=(5.2, 4.6), dpi=110)
-    ax.imshow(pct, cmap="Blues", vmin=0, vmax=100)
-    for i, j in np.ndindex(pct.shape):
-        ax.text(j, i, f"{pct[i, j]:.1f}%", ha="center", va="center", color="white" if pct[i, j] > 55 else "black")
-    ticks = np.arange(len(classes))
-    ax.set_xticks(ticks, [c.replace("_", "\n") for c in classes])
-    ax.set_yticks(ticks, [c.replace("_", "\n") for c in classes])
-    ax.set_xlabel("predicted")
-    ax.set_ylabel("true")
-    ax.set_title(f"{title}\naccuracy {100 * report['accuracy']:.2f}%" if title else
-                 f"accuracy {100 * report['accuracy']:.2f}%")
-    fig.tight_layout()
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
-    plt.close(fig)
-    return out
 
 
-# ----------------------------------------------------------------------------- measurements
-def cnn_inference_ms(size: int = 64, repeats: int = 50, model: Any = None) -> float:
-    """Median per-frame latency [ms] of the context CNN at batch 1 on one CPU thread.
-
-    Args:
-        size: Input side [px] (a multiple of 8); an untrained network of that size is timed unless
-            ``model`` is given (the cost does not depend on the weights).
-        repeats: Timed forward passes (after 5 warm-up passes).
-        model: Optional :class:`usan_gym.agents.context_cnn.ContextCNN` to time instead.
-    """
-    import torch
-
-    from usan_gym.agents.context_cnn import ContextCNN
-
-    net = (model if model is not None else ContextCNN(size)).eval()
-    x = torch.rand(1, 3, net.input_size, net.input_size, generator=torch.Generator().manual_seed(0))
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        times = []
-        with torch.no_grad():
-            for k in range(5 + repeats):
-                t0 = time.perf_counter()
-                net(x)
-                if k >= 5:
-                    times.append(1000.0 * (time.perf_counter() - t0))
-    finally:
-        torch.set_num_threads(threads)
-    return float(statistics.median(times))
 
 
-def goal_seeking_action(obs: dict[str, np.ndarray], limits: Any) -> np.ndarray:
-    """A simple controller towards the ``goal`` observation: omega = 1.5 * bearing, v = 0.5 max(0, cos b).
-
-    Returns the normalized action (2,) (see :meth:`usan_gym.types.RobotLimits.normalize`).
-    """
-    _, bearing = float(obs["goal"][0]), float(obs["goal"][1])
-    omega = float(np.clip(1.5 * bearing, -limits.omega_max, limits.omega_max))
-    v = 0.5 * max(0.0, float(np.cos(bearing)))
-    return limits.normalize(v, omega)
 
 
-def _held_labels(leaders: np.ndarray, hold: int) -> np.ndarray:
-    """One episode's leading classes through a fresh :class:`usan_gym.agents.context_cnn.LabelHold`."""
-    from usan_gym.agents.context_cnn import LabelHold
-
-    label_hold = LabelHold(hold)
-    return np.array([label_hold.update(int(k)) for k in leaders], dtype=np.int64)
 
 
-def measure_flicker(steps: int = 1000, seed: int = 0, windows: tuple[int, ...] = (5,),
-                    model_path: str | Path | None = None, progress: bool = False,
-                    hold: int = 3) -> dict[str, Any]:
-    """Drive the MultiContext tour with :func:`goal_seeking_action` and classify every frame.
-
-    Episodes that end (collision, success) are followed by a reset with the next seed until ``steps``
-    frames are classified. Flicker = label changes per minute (:func:`flicker_per_minute`), raw and with
-    the rolling mean over each of ``windows`` frames (restarted per episode, as
-    ``ContextClassifier.reset()`` does), and each of those with the label held for ``hold`` frames
-    (:class:`usan_gym.agents.context_cnn.LabelHold`); accuracy against ``info["visual_context"]``.
-
-    Returns:
-        {"steps", "seconds", "seed", "episodes", "flicker_raw_per_min", "flicker_truth_per_min",
-        "accuracy_raw", "recall_raw": {class: share of its frames labelled right} (classes the drive
-        visits), "smoothed": {window: {"flicker_per_min", "accuracy", "held_flicker_per_min", "held_accuracy"}}}.
-    """
-    import gymnasium as gym
-    from tqdm import tqdm
-
-    import usan_gym  # noqa: F401 - registers the envs
-    from usan_gym.agents.context_cnn import (
-        CLASS_NAMES,
-        ContextClassifier,
-        flicker_per_minute,
-        rolling_mean,
-    )
-
-    clf = ContextClassifier.pretrained(window=1, path=model_path)
-    env = gym.make("usan/MultiContext-v0")
-    probs, truth, episode_starts = [], [], []
-    try:
-        obs, info = env.reset(seed=seed)
-        for _ in tqdm(range(steps), desc="flicker", unit="step", disable=not progress):
-            probs.append(clf.probabilities(obs["image"]))
-            truth.append(CLASS_NAMES.index(info["visual_context"]))
-            obs, _, terminated, truncated, info = env.step(goal_seeking_action(obs, env.unwrapped.limits))
-            if terminated or truncated:
-                episode_starts.append(len(probs))
-                obs, info = env.reset(seed=seed + len(episode_starts))
-        dt = env.unwrapped.dt
-    finally:
-        env.close()
-    p, y = np.asarray(probs), np.asarray(truth)
-    raw = p.argmax(axis=1)
-    bounds = [0, *episode_starts, len(p)]
-    smoothed = {}
-    episodes = [(a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
-    for w in windows:
-        lab = np.concatenate([rolling_mean(p[a:b], w) for a, b in episodes]).argmax(axis=1)
-        held = np.concatenate([_held_labels(lab[a:b], hold) for a, b in episodes])
-        smoothed[str(w)] = {"flicker_per_min": flicker_per_minute(lab, dt), "accuracy": float(np.mean(lab == y)),
-                            "held_flicker_per_min": flicker_per_minute(held, dt),
-                            "held_accuracy": float(np.mean(held == y))}
-    return {
-        "steps": int(len(p)), "seconds": float(len(p) * dt), "seed": int(seed), "episodes": len(episode_starts) + 1,
-        "flicker_raw_per_min": flicker_per_minute(raw, dt), "flicker_truth_per_min": flicker_per_minute(y, dt),
-        "accuracy_raw": float(np.mean(raw == y)), "smoothed": smoothed,
-        "recall_raw": {CLASS_NAMES[c]: float(np.mean(raw[y == c] == c)) for c in np.unique(y)},
-    }

@@ -3,11 +3,22 @@
 from __future__ import annotations
 
 import os
+import statistics
 import time
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+from usan_gym.agents.context_cnn import ContextCNN
+from usan_gym.agents.objectives import OBJECTIVES
+from usan_gym.agents.planner import PaccetPlanner
+from usan_gym.agents.scene import Group, Scene, scan_to_points
+from usan_gym.agents.usan_agent import UsanAgent, goal_point, tracked_people
+from usan_gym.experiments.jobs import Job, run_local
+from usan_gym.experiments.runner import make_agent
+from usan_gym.training.sb3 import ppo_training_steps_per_s
 
 NO_IMAGE_KEYS = ("scan", "people", "people_mask", "goal", "velocity")
 
@@ -94,12 +105,6 @@ def bench_planner(repeats: int = 100, env_id: str = "usan/JoinQueue-v0") -> dict
     The decision has 400 samples and every objective; the agent step is compared with one
     full-observation env step, measured side by side on a real scene.
     """
-    from usan_gym.agents.objectives import OBJECTIVES
-    from usan_gym.agents.planner import PaccetPlanner
-    from usan_gym.agents.scene import Group, Scene, scan_to_points
-    from usan_gym.agents.usan_agent import UsanAgent, goal_point, tracked_people
-    from usan_gym.runner import make_agent
-
     core = pin_to_one_core()
     env = gym.make(env_id)
     obs, info = env.reset(seed=0)
@@ -152,8 +157,6 @@ def bench_planner(repeats: int = 100, env_id: str = "usan/JoinQueue-v0") -> dict
 
 def bench_context(repeats: int = 50) -> dict[str, object]:
     """``bench context``: median CNN latency per frame at 64x64 and 256x256, batch 1, one thread."""
-    from usan_gym.commands.context import cnn_inference_ms
-
     core = pin_to_one_core()
     return {"cnn_ms_64": cnn_inference_ms(64, repeats), "cnn_ms_256": cnn_inference_ms(256, max(10, repeats // 5)),
             "pinned_core": core}
@@ -161,8 +164,6 @@ def bench_context(repeats: int = 50) -> dict[str, object]:
 
 def bench_train(seconds: float = 20.0) -> dict[str, object]:
     """``bench train``: PPO training throughput (env steps/s) with 2 subprocess envs, with and without the image."""
-    from usan_gym.commands.train import ppo_training_steps_per_s
-
     return {
         "ppo_steps_per_s_image": ppo_training_steps_per_s(image=True, seconds=seconds),
         "ppo_steps_per_s_no_image": ppo_training_steps_per_s(image=False, seconds=seconds),
@@ -173,8 +174,6 @@ def bench_train(seconds: float = 20.0) -> dict[str, object]:
 
 def bench_evaluate(episodes: int = 4, agent: str = "dwa", env_id: str = "usan/Hallway-v0") -> dict[str, object]:
     """``bench evaluate``: wall-clock of the same evaluation jobs with 1 and 2 local worker processes."""
-    from usan_gym.evaluate import Job, run_local
-
     jobs = [Job(env_id, agent, 5000 + k) for k in range(episodes)]
     times = {}
     for workers in (1, 2):
@@ -183,3 +182,36 @@ def bench_evaluate(episodes: int = 4, agent: str = "dwa", env_id: str = "usan/Ha
         times[workers] = time.perf_counter() - start
     return {"wall_s_1_worker": times[1], "wall_s_2_workers": times[2], "speedup_2_over_1": times[1] / times[2],
             "episodes": episodes, "agent": agent, "env": env_id}
+
+
+# ----------------------------------------------------------------------------- measurements
+def cnn_inference_ms(size: int = 64, repeats: int = 50, model: Any = None) -> float:
+    """Median per-frame latency [ms] of the context CNN at batch 1 on one CPU thread.
+
+    Args:
+        size: Input side [px] (a multiple of 8); an untrained network of that size is timed unless
+            ``model`` is given (the cost does not depend on the weights).
+        repeats: Timed forward passes (after 5 warm-up passes).
+        model: Optional :class:`usan_gym.agents.context_cnn.ContextCNN` to time instead.
+    """
+    # lazy: torch takes about a second to import; env-only users never load it
+    import torch
+
+
+    net = (model if model is not None else ContextCNN(size)).eval()
+    x = torch.rand(1, 3, net.input_size, net.input_size, generator=torch.Generator().manual_seed(0))
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        times = []
+        with torch.no_grad():
+            for k in range(5 + repeats):
+                t0 = time.perf_counter()
+                net(x)
+                if k >= 5:
+                    times.append(1000.0 * (time.perf_counter() - t0))
+    finally:
+        torch.set_num_threads(threads)
+    return float(statistics.median(times))
+
+

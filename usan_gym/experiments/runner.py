@@ -12,6 +12,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from usan_gym.agents import DwaAgent, RandomAgent, UsanAgent
+from usan_gym.agents.sb3 import MIXED_ENV_ID, Sb3Agent
+from usan_gym.envs.render import compose_side_by_side
+from usan_gym.experiments.video import save_animation
+
 
 @dataclass
 class EpisodeRecord:
@@ -58,19 +63,16 @@ class EpisodeRecord:
 
 
 def _usan(env: gym.Env, seed: int, **kwargs: Any) -> Any:
-    from usan_gym.agents import UsanAgent
 
     return UsanAgent.pretrained(limits=env.unwrapped.limits, **kwargs)
 
 
 def _dwa(env: gym.Env, seed: int) -> Any:
-    from usan_gym.agents import DwaAgent
 
     return DwaAgent(env.unwrapped.limits)
 
 
 def _random(env: gym.Env, seed: int) -> Any:
-    from usan_gym.agents import RandomAgent
 
     return RandomAgent(seed)
 
@@ -79,7 +81,6 @@ def _sb3(algo: str) -> Callable[[gym.Env, int], Any]:
     """Factory of the shipped SB3 policy of ``algo`` for the env (its own, else the mixed-context one)."""
 
     def factory(env: gym.Env, seed: int) -> Any:
-        from usan_gym.agents.sb3 import MIXED_ENV_ID, Sb3Agent
 
         env_id = env.spec.id if env.spec is not None else MIXED_ENV_ID
         return Sb3Agent.pretrained(algo, env_id, seed=seed)
@@ -127,8 +128,6 @@ def run_episode(env: gym.Env, agent: Any, env_id: str, agent_name: str, seed: in
         record_frames: Keep top-down + camera frames for an animation.
         final_view: Keep the last top-down picture (with the path) for trajectory plots.
     """
-    from usan_gym.envs.render import compose_side_by_side
-
     started = time.perf_counter()
     obs, info = env.reset(seed=seed)
     base = env.unwrapped
@@ -166,8 +165,6 @@ def run_episode(env: gym.Env, agent: Any, env_id: str, agent_name: str, seed: in
 
 def write_run(records: list[EpisodeRecord], out: Path, fps: float, video_format: str = "gif") -> list[Path]:
     """Write ``metrics.json`` and one animation per recorded episode into ``out``; return the paths."""
-    from usan_gym.video import save_animation
-
     out.mkdir(parents=True, exist_ok=True)
     written = []
     metrics_path = out / "metrics.json"

@@ -67,7 +67,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
+from usan_gym.envs.social_nav_env import SocialNavEnv
 from usan_gym.geometry import point_segment_distance, points_in_polygon, segments_intersect
 from usan_gym.types import DETECTION_CLASSES, VISUAL_CONTEXTS, Context
 
@@ -423,10 +425,6 @@ def generate_images(split: str, per_class: int, size: int = 64, seed: int = 0, p
     Raises:
         ValueError: For a bad split, seed, size or count, or when a scenario stops yielding poses.
     """
-    from tqdm import tqdm
-
-    from usan_gym.envs.social_nav_env import SocialNavEnv
-
     _check_split_seed(split, seed)
     if size < 8 or poses_per_reset < 1:
         raise ValueError(f"size must be >= 8 and poses_per_reset >= 1, got {size}, {poses_per_reset}")

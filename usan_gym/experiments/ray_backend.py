@@ -1,8 +1,8 @@
 """The Ray backend of ``usan-gym evaluate --backend ray``: episodes sharded over Ray workers.
 
-Each :class:`usan_gym.evaluate.Job` becomes one Ray task calling :func:`usan_gym.evaluate.run_job`, so a
-row is the same pure function of (env id, agent, seed) as in the local backend and the results equal
-the local backend's for the same jobs (apart from the ``wall_*`` timings). Ray worker processes are
+Each :class:`usan_gym.experiments.jobs.Job` becomes one Ray task calling
+:func:`usan_gym.experiments.jobs.run_job`, so a row is the same pure function of (env id, agent, seed)
+as in the local backend and the results equal the local backend's for the same jobs (apart from the ``wall_*`` timings). Ray worker processes are
 reused, so each keeps its (env, agent) cache across the episodes it runs.
 
 Where Ray runs: an already initialized Ray is used as is; else ``RAY_ADDRESS`` (e.g.
@@ -16,8 +16,8 @@ import os
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
-from usan_gym.evaluate import Job, run_job
-from usan_gym.runner import EpisodeRecord
+from usan_gym.experiments.jobs import Job, run_job
+from usan_gym.experiments.runner import EpisodeRecord
 
 #: What to install when Ray is missing.
 INSTALL_HINT = 'pip install "usan-gym[ray]"'
@@ -29,6 +29,7 @@ class RayUnavailableError(ImportError, ValueError):
 
 def _import_ray() -> Any:
     try:
+        # lazy: ray is an optional extra (usan-gym[ray])
         import ray
     except ImportError as err:
         raise RayUnavailableError(f"the ray backend needs Ray, which is not installed: {INSTALL_HINT}") from err

@@ -9,8 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
-import multiprocessing as mp
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -18,7 +17,10 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from usan_gym.runner import EpisodeRecord
+from usan_gym.experiments.jobs import Job, run_local
+from usan_gym.experiments.plots import plot_timelines, plot_trajectories
+from usan_gym.experiments.ray_backend import run_ray
+from usan_gym.experiments.runner import EpisodeRecord
 
 #: Columns shown in the printed table, in order, when present.
 TABLE_METRICS: tuple[tuple[str, str], ...] = (
@@ -35,15 +37,6 @@ TABLE_METRICS: tuple[tuple[str, str], ...] = (
 )
 
 
-@dataclass(frozen=True)
-class Job:
-    """One episode to run."""
-
-    env_id: str
-    agent: str
-    seed: int
-    keep_view: bool = False
-    keep_trace: bool = False
 
 
 @dataclass
@@ -57,44 +50,12 @@ class EvaluationResult:
 
 # ---------------------------------------------------------------------------------------- workers
 
-_CACHE: dict[tuple[str, str], tuple[Any, Any]] = {}
 
 
-def _env_and_agent(env_id: str, agent_name: str) -> tuple[Any, Any]:
-    """One env and agent per (env, agent) and process, reused across episodes (agents reset per episode)."""
-    import gymnasium as gym
-
-    from usan_gym.runner import make_agent
-
-    key = (env_id, agent_name)
-    if key not in _CACHE:
-        env = gym.make(env_id, render_mode="rgb_array")
-        _CACHE[key] = (env, make_agent(agent_name, env, seed=0))
-    return _CACHE[key]
 
 
-def run_job(job: Job) -> EpisodeRecord:
-    """Run one episode (in whatever process this is called)."""
-    from usan_gym.runner import run_episode
-
-    env, agent = _env_and_agent(job.env_id, job.agent)
-    if hasattr(agent, "seed"):
-        agent.seed(job.seed)
-    record = run_episode(env, agent, job.env_id, job.agent, job.seed, final_view=job.keep_view)
-    if not job.keep_trace:
-        record.trace = []
-    return record
 
 
-def run_local(jobs: Sequence[Job], workers: int, progress: Callable[[Iterable], Iterable] | None = None
-              ) -> list[EpisodeRecord]:
-    """Run jobs in ``workers`` processes (1 = in this process); results in job order."""
-    wrap = progress or (lambda it: it)
-    if workers <= 1:
-        return [r for r in wrap(map(run_job, jobs))]
-    ctx = mp.get_context("spawn")
-    with ctx.Pool(workers) as pool:
-        return list(wrap(pool.imap(run_job, jobs)))
 
 
 # ---------------------------------------------------------------------------------------- outputs
@@ -159,78 +120,10 @@ def markdown_table(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _save_figure(fig: Any, path: Path) -> Path:
-    """Lay out, write (PNG, 110 dpi) and close a matplotlib figure."""
-    import matplotlib.pyplot as plt
-
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
-def plot_trajectories(records: Sequence[EpisodeRecord], out: Path) -> list[Path]:
-    """Per env: the top-down view at the end of the first episode of each agent, side by side."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    paths = []
-    for env_id in dict.fromkeys(r.env_id for r in records):
-        views = [r for r in records if r.env_id == env_id and r.final_view is not None]
-        if not views:
-            continue
-        fig, axes = plt.subplots(len(views), 1, figsize=(8, 3.2 * len(views)), squeeze=False)
-        for ax, r in zip(axes[:, 0], views, strict=True):
-            ax.imshow(r.final_view)
-            ax.set_title(f"{env_id}  {r.agent}  seed {r.seed}: {r.outcome}", fontsize=9)
-            ax.axis("off")
-        paths.append(_save_figure(fig, out / f"trajectories_{env_id.split('/')[1]}.png"))
-    return paths
 
 
-def plot_timelines(records: Sequence[EpisodeRecord], out: Path) -> list[Path]:
-    """The paper's Fig. 7, measured, for each traced episode.
-
-    Active objectives over time with the true context underneath, and the perceived context
-    probabilities.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    paths = []
-    for r in records:
-        if not r.trace:
-            continue
-        t = np.array([row["t"] for row in r.trace])
-        names = list(dict.fromkeys(n for row in r.trace for n in row.get("objectives", [])))
-        contexts = list(dict.fromkeys(row["context"] for row in r.trace))
-        has_probs = any("probs" in row for row in r.trace)
-        fig, axes = plt.subplots(3 if has_probs else 2, 1, figsize=(10, 6), sharex=True,
-                                 gridspec_kw={"height_ratios": [3, 1, 2] if has_probs else [3, 1]})
-        for i, name in enumerate(names):
-            on = np.array([name in row.get("objectives", []) for row in r.trace])
-            axes[0].fill_between(t, i - 0.4, i + 0.4, where=on, step="post", alpha=0.8)
-        axes[0].set_yticks(range(len(names)), names)
-        axes[0].set_title(f"{r.env_id} {r.agent} seed {r.seed}: active objectives")
-        idx = np.array([contexts.index(row["context"]) for row in r.trace])
-        axes[1].step(t, idx, where="post")
-        axes[1].set_yticks(range(len(contexts)), contexts)
-        axes[1].set_ylabel("true")
-        if has_probs:
-            from usan_gym.types import VISUAL_CONTEXTS
-
-            probs = np.array([row.get("probs", [np.nan] * 4) for row in r.trace], dtype=float)
-            for k, c in enumerate(VISUAL_CONTEXTS):
-                axes[2].plot(t, probs[:, k], label=c.value)
-            axes[2].set_ylabel("p(context)")
-            axes[2].legend(fontsize=7, loc="upper right")
-        axes[-1].set_xlabel("time [s]")
-        paths.append(_save_figure(fig, out / f"timeline_{r.env_id.split('/')[1]}_{r.agent}_seed{r.seed}.png"))
-    return paths
 
 
 def evaluate(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed: int, out: Path | None,
@@ -240,7 +133,7 @@ def evaluate(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed:
 
     Args:
         env_ids: Env ids.
-        agents: Agent names (``usan_gym.runner.AGENT_NAMES``).
+        agents: Agent names (``usan_gym.experiments.runner.AGENT_NAMES``).
         episodes: Episodes per (env, agent); seeds ``seed .. seed + episodes - 1``.
         seed: First episode seed.
         out: Output folder, or None for no files.
@@ -255,7 +148,6 @@ def evaluate(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed:
     if backend == "local":
         records = run_local(jobs, workers, progress)
     elif backend == "ray":
-        from usan_gym.ray_backend import run_ray
 
         records = run_ray(jobs, workers, progress)
     else:

@@ -14,7 +14,6 @@ Output folder layout (``--out DIR``): ``tb/`` (TensorBoard), ``checkpoints/`` (S
 
 from __future__ import annotations
 
-import argparse
 import functools
 import json
 import math
@@ -26,6 +25,21 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+import usan_gym  # noqa: F401 - registers the ids in a fresh subprocess
+from usan_gym.agents.sb3 import (
+    NO_IMAGE_KEYS,
+    Sb3Agent,
+    _algo_class,
+    export_policy,
+    load_hyperparameters,
+    load_vecnormalize_npz,
+    model_name,
+    policy_kwargs_for_sb3,
+    save_vecnormalize_npz,
+)
+from usan_gym.experiments.runner import run_episode
+from usan_gym.scenario import deep_merge
 
 #: Seeds of the final evaluation episodes: FINAL_EVAL_SEED + k (never used by training resets).
 FINAL_EVAL_SEED = 100_000
@@ -52,6 +66,7 @@ class _StashEpisode(gym.Wrapper):
 
 @functools.lru_cache(maxsize=1)
 def _social_monitor_class() -> type:
+    # lazy: stable_baselines3 pulls in torch; only RL code needs it
     from stable_baselines3.common.monitor import Monitor
 
     class SocialMonitor(Monitor):
@@ -82,8 +97,6 @@ def social_monitor(env: gym.Env) -> gym.Env:
 def make_env(env_id: str, observe: Sequence[str] | None = None,
              scenario_overrides: Mapping[str, Any] | None = None, monitor: bool = True) -> gym.Env:
     """One training env: ``gym.make`` with the observation keys and overrides, wrapped in :func:`social_monitor`."""
-    import usan_gym  # noqa: F401 - registers the ids in a fresh subprocess
-
     kwargs: dict[str, Any] = {}
     if observe is not None:
         kwargs["observe"] = list(observe)
@@ -101,6 +114,7 @@ def _env_factory(env_id: str, observe: Sequence[str] | None, overrides: Mapping[
 def make_vec_env(env_id: str, n_envs: int, observe: Sequence[str] | None, overrides: Mapping[str, Any] | None,
                  subprocess: bool = True) -> Any:
     """``n_envs`` envs in subprocesses (``SubprocVecEnv``; ``DummyVecEnv`` for one env or ``subprocess=False``)."""
+    # lazy: stable_baselines3 pulls in torch; only RL code needs it
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     fns = [_env_factory(env_id, observe, overrides) for _ in range(n_envs)]
@@ -114,9 +128,9 @@ def make_vec_env(env_id: str, n_envs: int, observe: Sequence[str] | None, overri
 
 def _callbacks() -> tuple[type, type, type]:
     """The callback classes (built lazily: stable-baselines3 is an optional dependency)."""
+    # lazy: stable_baselines3 pulls in torch; only RL code needs it
     from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
 
-    from usan_gym.agents.sb3 import save_vecnormalize_npz
 
     class SocialMetricsCallback(BaseCallback):
         """Logs the social metrics of each finished episode (``info["episode"]``) to TensorBoard.
@@ -187,8 +201,6 @@ class TrainResult:
 
 def _observe_keys(hp: Mapping[str, Any], no_image: bool) -> list[str] | None:
     """Observation keys: the config's ``observe``, without image and detections when ``no_image``."""
-    from usan_gym.agents.sb3 import NO_IMAGE_KEYS
-
     if no_image:
         base = hp.get("observe")
         keys = [k for k in (base or NO_IMAGE_KEYS) if k not in ("image", "detections", "detections_mask")]
@@ -197,6 +209,7 @@ def _observe_keys(hp: Mapping[str, Any], no_image: bool) -> list[str] | None:
 
 
 def _wrap_normalize(venv: Any, hp: Mapping[str, Any], training: bool) -> Any:
+    # lazy: stable_baselines3 pulls in torch; only RL code needs it
     from stable_baselines3.common.vec_env import VecNormalize
 
     if not hp.get("normalize", False):
@@ -213,6 +226,7 @@ def _transpose_images(venv: Any) -> Any:
 
     The evaluation env must be wrapped the same way to sync VecNormalize statistics.
     """
+    # lazy: stable_baselines3 pulls in torch; only RL code needs it
     from stable_baselines3.common.preprocessing import is_image_space, is_image_space_channels_first
     from stable_baselines3.common.vec_env import VecTransposeImage
 
@@ -244,9 +258,11 @@ def learning_curve(episodes: Sequence[Mapping[str, Any]], points: int = CURVE_PO
 
 def plot_learning_curve(curve: Mapping[str, Sequence[float]], title: str, path: Path) -> Path:
     """PNG of the mean episode return and the success / collision rates against env steps."""
+    # lazy: matplotlib costs ~0.3 s to import; only figures need it
     import matplotlib
 
     matplotlib.use("Agg")
+    # lazy: matplotlib costs ~0.3 s to import; only figures need it
     import matplotlib.pyplot as plt
 
     fig, (ax_r, ax_s) = plt.subplots(2, 1, figsize=(6, 4.5), sharex=True)
@@ -273,9 +289,6 @@ def evaluate_policy_file(policy_json: Path, env_id: str, episodes: int, observe:
         ``episodes``, ``success_rate``, ``collision_rate``, ``timeout_rate``, ``mean_return``, ``metrics``
         (means of ``info["episode"]``), ``seeds`` and, for the mixed env, ``per_scenario`` success rates.
     """
-    from usan_gym.agents.sb3 import Sb3Agent
-    from usan_gym.runner import run_episode
-
     agent = Sb3Agent.load(policy_json)
     env = make_env(env_id, observe, overrides, monitor=False)
     rows = []
@@ -367,20 +380,11 @@ def train(algo: str, env_id: str, timesteps: int | None = None, n_envs: int | No
         torch_threads: ``torch.set_num_threads`` (1: on 2 busy cores, 2 threads made PPO with 2
             subprocess envs 14x slower, 21 vs 289 env steps/s).
     """
+    # lazy: stable_baselines3 pulls in torch; only RL code needs it
     import stable_baselines3
     import torch
     from stable_baselines3.common.callbacks import CallbackList, EvalCallback
 
-    import usan_gym
-    from usan_gym.agents.sb3 import (
-        _algo_class,
-        export_policy,
-        load_hyperparameters,
-        load_vecnormalize_npz,
-        model_name,
-        policy_kwargs_for_sb3,
-    )
-    from usan_gym.scenario import deep_merge
 
     if env_id not in usan_gym.ENV_IDS:
         raise ValueError(f"unknown env id {env_id!r}; known: {list(usan_gym.ENV_IDS)}")
@@ -507,10 +511,10 @@ def ppo_training_steps_per_s(image: bool, seconds: float = 30.0, env_id: str = "
         subprocess: ``SubprocVecEnv`` (else ``DummyVecEnv``).
         torch_threads: ``torch.set_num_threads``.
     """
+    # lazy: torch takes about a second to import; env-only users never load it
     import torch
     from stable_baselines3 import PPO
 
-    from usan_gym.agents.sb3 import load_hyperparameters, policy_kwargs_for_sb3
 
     torch.set_num_threads(torch_threads)
     hp = load_hyperparameters("ppo", env_id)
@@ -527,47 +531,3 @@ def ppo_training_steps_per_s(image: bool, seconds: float = 30.0, env_id: str = "
         return (int(model.num_timesteps) - stop.start_steps) / max(stop.elapsed, 1e-9)
     finally:
         venv.close()
-
-
-# ---------------------------------------------------------------------------------------- CLI
-
-
-def register(subparsers: Any) -> None:
-    """Add ``usan-gym train``."""
-    p = subparsers.add_parser("train", help="train a Stable-Baselines3 PPO / SAC baseline on an env")
-    p.add_argument("--algo", choices=["ppo", "sac"], required=True)
-    p.add_argument("--env", default="usan/MixedContext-v0", help="env id")
-    p.add_argument("--timesteps", type=int, default=None, help="total env steps (default: the config's n_timesteps)")
-    p.add_argument("--n-envs", type=int, default=None, help="subprocess envs (default: the config's n_envs)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--config", default=None, help="hyperparameter YAML (default: configs/baselines/<algo>.yaml)")
-    p.add_argument("--out", default=None, help="output folder (default: runs/train/<name>)")
-    p.add_argument("--name", default=None, help="stem of the exported files (default: <algo>_<env>)")
-    p.add_argument("--no-image", action="store_true", help="observe without the camera image and detections")
-    p.add_argument("--resume", default=None, help="SB3 checkpoint zip (from <out>/checkpoints) to continue")
-    p.add_argument("--final-eval-episodes", type=int, default=None, help="episodes of the final evaluation")
-    p.add_argument("--vec-env", choices=["subproc", "dummy"], default="subproc",
-                   help="SubprocVecEnv (default) or DummyVecEnv (all envs in this process)")
-    p.add_argument("--torch-threads", type=int, default=1, help="torch.set_num_threads (default 1)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=_handle)
-
-
-def _handle(args: argparse.Namespace) -> int:
-    from usan_gym.agents.sb3 import model_name
-
-    name = args.name or model_name(args.algo, args.env)
-    out = Path(args.out) if args.out else Path("runs/train") / name
-    result = train(args.algo, args.env, timesteps=args.timesteps, n_envs=args.n_envs, seed=args.seed,
-                   config=args.config, out=out, no_image=args.no_image, resume=args.resume, name=name,
-                   progress_bar=not args.no_progress, final_eval_episodes=args.final_eval_episodes,
-                   subprocess=args.vec_env == "subproc", torch_threads=args.torch_threads)
-    tr, ev = result.record["training"], result.record.get("evaluation")
-    print(f"{args.algo} on {args.env}: {tr['timesteps']} steps in {tr['wall_clock_s']:.0f} s "
-          f"({tr['steps_per_s']:.0f} steps/s)")
-    if ev:
-        print(f"final evaluation, {ev['episodes']} episodes: success {ev['success_rate']:.2f}, "
-              f"collision {ev['collision_rate']:.2f}, timeout {ev['timeout_rate']:.2f}")
-    for path in result.files:
-        print(f"wrote {path}")
-    return 0

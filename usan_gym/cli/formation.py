@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from importlib import resources
 from pathlib import Path
 from typing import Any
+
+from usan_gym.agents.formation import MODEL_FILE, MODEL_PACKAGE
+from usan_gym.training.formation_svm import train_formation_classifier
 
 
 def shipped_model_path() -> Path | None:
@@ -13,10 +17,6 @@ def shipped_model_path() -> Path | None:
     The models package counts as a source tree when the folder two levels up holds ``pyproject.toml``
     (an editable install from the repository), so that retraining refreshes the shipped file.
     """
-    from importlib import resources
-
-    from usan_gym.agents.formation import MODEL_FILE, MODEL_PACKAGE
-
     folder = Path(str(resources.files(MODEL_PACKAGE)))
     return folder / MODEL_FILE if (folder.parent.parent / "pyproject.toml").is_file() else None
 
@@ -34,8 +34,6 @@ def format_report(metrics: dict[str, Any]) -> str:
 
 def cmd_train_formation(args: argparse.Namespace) -> int:
     """Generate formation samples, train, print the metrics table, write the model JSON."""
-    from usan_gym.formation_data import train_formation_classifier
-
     out = Path(args.out) if args.out else shipped_model_path()
     if out is None:
         raise ValueError("--out is required outside the source tree (the shipped model folder is read-only)")

@@ -1,0 +1,202 @@
+"""Training data for the formation SVM, and accuracy checks of the laser-side perception.
+
+Samples come from the simulator's own behaviours (DESIGN section 6): an O-formation
+(``usan_gym.envs.layouts.o_formation``) or a queue at a vending machine
+(``usan_gym.envs.layouts.queue_at_machine``) is laid out, the :class:`usan_gym.envs.people.Crowd`
+lets it stand (sway, queue members settle) for a few control steps, and the
+:class:`usan_gym.envs.tracking.PeopleTracker` observes it (noise, misses, field of view) from a robot
+at a random pose. A sample is the (n, 2) array of tracked positions in the robot frame [m].
+
+:func:`measure_localization` runs real envs and compares :func:`usan_gym.agents.localization.localize_objects`
+with the ground-truth artwork / vending-machine boxes. Everything is deterministic per seed; this
+module never prints (the CLI does).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from usan_gym.envs.layouts import _Builder, o_formation, queue_at_machine
+from usan_gym.envs.people import Crowd
+from usan_gym.envs.tracking import PeopleTracker
+from usan_gym.scenario import AppearanceConfig, LaserConfig, PeopleConfig, TrackerConfig
+
+#: Version of the sample generator; stored in trained models (bump when samples change).
+GENERATOR_VERSION: str = "1"
+
+#: Sampling ranges of the generator (people, metres, degrees).
+MEMBERS: tuple[int, int] = (3, 8)
+O_RADIUS: tuple[float, float] = (0.7, 1.8)
+O_OPENING_DEG: tuple[float, float] = (40.0, 140.0)
+QUEUE_SPACING: tuple[float, float] = (0.6, 1.4)
+QUEUE_TILT: tuple[float, float] = (-0.6, 0.6)
+ROBOT_DISTANCE: tuple[float, float] = (1.5, 7.0)
+STAND_STEPS: tuple[int, int] = (1, 20)
+#: Closest allowed centre distance of two O-formation members (shoulders touch) [m].
+MIN_MEMBER_GAP: float = 0.55
+#: Tracked people a sample needs (a group is at least 3 people, DESIGN section 7).
+MIN_TRACKED: int = 3
+#: Control period [s].
+DT: float = 0.1
+
+
+@dataclass
+class FormationData:
+    """Formation samples.
+
+    Attributes:
+        samples: One (n_i, 2) float array of tracked positions per sample, robot frame [m].
+        labels: (N,) class names ("queue" / "o_formation").
+        members: (N,) people in the laid-out formation (tracked ones may be fewer).
+        seed: Generator seed.
+    """
+
+    samples: list[np.ndarray]
+    labels: np.ndarray
+    members: np.ndarray
+    seed: int
+    version: str = field(default=GENERATOR_VERSION)
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    def subset(self, index: np.ndarray) -> FormationData:
+        """The samples at ``index`` (int array)."""
+        idx = np.asarray(index, dtype=np.int64)
+        return FormationData([self.samples[i] for i in idx], self.labels[idx], self.members[idx], self.seed)
+
+
+# ------------------------------------------------------------------------------------ layouts
+
+
+def _builder(rng: np.random.Generator) -> Any:
+
+    return _Builder(rng, AppearanceConfig())
+
+
+def _layout(builder: Any) -> Any:
+    """Wrap the builder's people into a Layout (robot start and waypoint are unused placeholders)."""
+    return builder.build(np.array([-12.0, -12.0, 12.0, 12.0]), np.zeros(3), np.zeros((1, 2)))
+
+
+def _o_formation_layout(rng: np.random.Generator, members: int) -> Any:
+    """An O-formation of ``members`` people; the radius grows until neighbours are MIN_MEMBER_GAP apart."""
+    radius = rng.uniform(*O_RADIUS)
+    opening, direction = rng.uniform(*O_OPENING_DEG), rng.uniform(-np.pi, np.pi)
+    centre = rng.uniform(-2.0, 2.0, 2)
+    while True:
+        b = _builder(rng)
+        o_formation(b, centre, members, radius, opening, direction)
+        pos = np.array([p.position for p in b.people])
+        gaps = np.linalg.norm(pos - np.roll(pos, -1, axis=0), axis=1)[:-1]
+        if gaps.min() >= MIN_MEMBER_GAP:
+            return _layout(b)
+        radius *= 1.1
+
+
+def _queue_layout(rng: np.random.Generator, members: int) -> Any:
+    """A queue of ``members`` people at a vending machine facing a random direction."""
+    b = _builder(rng)
+    facing = rng.uniform(-np.pi, np.pi)
+    wall = rng.uniform(-2.0, 2.0, 2) - 0.5 * np.array([np.cos(facing), np.sin(facing)])
+    # vending_machine(x, y_wall, facing) puts the machine in front of the point (x, y_wall).
+    machine = b.vending_machine(float(wall[0]), float(wall[1]), float(facing))
+    queue_at_machine(b, machine, members, rng.uniform(*QUEUE_SPACING), rng.uniform(*QUEUE_TILT))
+    return _layout(b)
+
+
+def _observe(layout: Any, rng: np.random.Generator, tracker: Any) -> np.ndarray | None:
+    """Let the crowd stand a few steps, then track it from a random robot pose; None if < MIN_TRACKED."""
+    crowd = Crowd(layout, PeopleConfig(), rng, DT)
+    anchors = crowd.positions.copy()
+    centre = anchors.mean(axis=0)
+    for _ in range(int(rng.integers(STAND_STEPS[0], STAND_STEPS[1] + 1))):
+        crowd.step(np.array([100.0, 100.0]), np.zeros(2))
+    for _ in range(20):
+        angle = rng.uniform(-np.pi, np.pi)
+        robot = centre + rng.uniform(*ROBOT_DISTANCE) * np.array([np.cos(angle), np.sin(angle)])
+        if np.min(np.linalg.norm(anchors - robot, axis=1)) >= 0.8:
+            break
+    heading = np.arctan2(*(centre - robot)[::-1]) + rng.uniform(-0.75 * np.pi, 0.75 * np.pi)
+    tracker.reset(rng)
+    people, mask = tracker.observe(np.array([robot[0], robot[1], heading]), crowd.positions, crowd.velocities,
+                                   crowd.active, layout.wall_segments())
+    points = people[mask.astype(bool), :2].astype(np.float64)
+    return points if len(points) >= MIN_TRACKED else None
+
+
+def formation_sample(kind: str, rng: np.random.Generator, tracker: Any | None = None) -> tuple[np.ndarray, int]:
+    """One tracked formation of ``kind`` ("queue" or "o_formation").
+
+    Draws members in [3, 8], the formation (every orientation, random spacing / radius / opening), the
+    standing time and the robot pose; re-draws until at least :data:`MIN_TRACKED` people are tracked.
+
+    Returns:
+        (tracked positions (n, 2) robot frame [m], members laid out).
+    """
+    if kind not in ("queue", "o_formation"):
+        raise ValueError(f"kind must be 'queue' or 'o_formation', got {kind!r}")
+    tracker = tracker or PeopleTracker(TrackerConfig(), laser_fov_deg=LaserConfig().fov)
+    while True:
+        members = int(rng.integers(MEMBERS[0], MEMBERS[1] + 1))
+        layout = _queue_layout(rng, members) if kind == "queue" else _o_formation_layout(rng, members)
+        points = _observe(layout, rng, tracker)
+        if points is not None:
+            return points, members
+
+
+def generate_formations(n_samples: int = 600, seed: int = 0, progress: bool = False) -> FormationData:
+    """Balanced formation samples (``n // 2`` O-formations, the rest queues), shuffled, deterministic per seed.
+
+    Args:
+        n_samples: Number of samples, >= 4.
+        seed: Seed of the one generator everything is drawn from.
+        progress: Show a tqdm bar.
+
+    Raises:
+        ValueError: ``n_samples < 4``.
+    """
+    if n_samples < 4:
+        raise ValueError(f"n_samples must be at least 4, got {n_samples}")
+    rng = np.random.default_rng(seed)
+    kinds = np.array(["o_formation"] * (n_samples // 2) + ["queue"] * (n_samples - n_samples // 2))
+    kinds = kinds[rng.permutation(n_samples)]
+    tracker = PeopleTracker(TrackerConfig(), laser_fov_deg=LaserConfig().fov)
+    samples, members = [], []
+    for kind in tqdm(kinds, desc="formations", unit="sample", disable=not progress):
+        pts, m = formation_sample(str(kind), rng, tracker)
+        samples.append(pts)
+        members.append(m)
+    return FormationData(samples, kinds, np.array(members, dtype=np.int64), seed)
+
+
+def stratified_split(labels: np.ndarray, test_fraction: float = 0.2, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Train / test indices of a stratified, seeded split (``sklearn.model_selection.train_test_split``)."""
+    # lazy: scikit-learn costs ~0.5 s to import; only fitting needs it
+    from sklearn.model_selection import train_test_split
+
+    idx = np.arange(len(labels))
+    train, test = train_test_split(idx, test_size=test_fraction, stratify=labels, random_state=seed)
+    return np.sort(train), np.sort(test)
+
+
+# ------------------------------------------------------------------------------------ metrics
+
+
+
+
+
+
+# ------------------------------------------------------------------------------- localization
+
+
+
+
+
+
+
+

@@ -1,0 +1,1 @@
+"""Experiments on top of the envs and agents: episode runner, evaluation, Ray backend, benchmarks, plots."""

@@ -1,0 +1,62 @@
+"""Episodes as jobs: one (env id, agent, seed) each, run in this process or in a pool of worker processes.
+
+Every agent meets the same episode seeds, so each comparison is paired (same layout, same people).
+Results do not depend on the number of workers: each episode is a pure function of env id, agent
+and seed. The Ray backend (:mod:`usan_gym.experiments.ray_backend`) runs the same :func:`run_job`.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+
+from usan_gym.experiments.runner import EpisodeRecord, make_agent, run_episode
+
+
+@dataclass(frozen=True)
+class Job:
+    """One episode to run."""
+
+    env_id: str
+    agent: str
+    seed: int
+    keep_view: bool = False
+    keep_trace: bool = False
+
+
+_CACHE: dict[tuple[str, str], tuple[Any, Any]] = {}
+
+
+def _env_and_agent(env_id: str, agent_name: str) -> tuple[Any, Any]:
+    """One env and agent per (env, agent) and process, reused across episodes (agents reset per episode)."""
+    key = (env_id, agent_name)
+    if key not in _CACHE:
+        env = gym.make(env_id, render_mode="rgb_array")
+        _CACHE[key] = (env, make_agent(agent_name, env, seed=0))
+    return _CACHE[key]
+
+
+def run_job(job: Job) -> EpisodeRecord:
+    """Run one episode (in whatever process this is called)."""
+    env, agent = _env_and_agent(job.env_id, job.agent)
+    if hasattr(agent, "seed"):
+        agent.seed(job.seed)
+    record = run_episode(env, agent, job.env_id, job.agent, job.seed, final_view=job.keep_view)
+    if not job.keep_trace:
+        record.trace = []
+    return record
+
+
+def run_local(jobs: Sequence[Job], workers: int, progress: Callable[[Iterable], Iterable] | None = None
+              ) -> list[EpisodeRecord]:
+    """Run jobs in ``workers`` processes (1 = in this process); results in job order."""
+    wrap = progress or (lambda it: it)
+    if workers <= 1:
+        return [r for r in wrap(map(run_job, jobs))]
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(workers) as pool:
+        return list(wrap(pool.imap(run_job, jobs)))
