@@ -203,7 +203,8 @@ class UsanFeaturesExtractor(BaseFeaturesExtractor):
 # ---------------------------------------------------------------------------------------- config
 
 
-def _algo_class(algo: str) -> type:
+def algo_class(algo: str) -> type:
+    """The SB3 algorithm class of ``algo`` (``ppo`` or ``sac``)."""
     # lazy: stable_baselines3 pulls in torch; only RL code needs it
     from stable_baselines3 import PPO, SAC
 
@@ -214,7 +215,7 @@ def _algo_class(algo: str) -> type:
 
 def algo_arguments(algo: str) -> tuple[str, ...]:
     """Constructor arguments of the SB3 algorithm that a config may set."""
-    names = inspect.signature(_algo_class(algo).__init__).parameters
+    names = inspect.signature(algo_class(algo).__init__).parameters
     return tuple(n for n in names if n not in _RESERVED)
 
 
@@ -295,7 +296,7 @@ def load_hyperparameters(algo: str, env_id: str, path: str | Path | None = None)
         ValueError: Unknown algo, unreadable YAML, or an unknown / badly typed key (message names the
             field and the file).
     """
-    _algo_class(algo)
+    algo_class(algo)
     if path is None:
         resource = resources.files("usan_gym.configs.baselines") / f"{algo}.yaml"
         source, text = f"configs/baselines/{algo}.yaml", resource.read_text()

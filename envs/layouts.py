@@ -46,7 +46,7 @@ def _rect(xmin: float, ymin: float, xmax: float, ymax: float) -> np.ndarray:
     return np.array([[xmin, ymin], [xmax, ymin], [xmax, ymax], [xmin, ymax]], dtype=np.float64)
 
 
-class _Builder:
+class LayoutBuilder:
     """Accumulates the parts of a layout; small helpers keep the per-kind builders declarative."""
 
     def __init__(self, rng: np.random.Generator, appearance: AppearanceConfig) -> None:
@@ -71,6 +71,7 @@ class _Builder:
         return (float(rgb[0]), float(rgb[1]), float(rgb[2]), alpha)
 
     def texture(self) -> str:
+        """A texture style drawn from the scenario's appearance."""
         styles = self.appearance.texture_styles
         return styles[int(self.rng.integers(len(styles)))]
 
@@ -78,6 +79,7 @@ class _Builder:
     def add_box(self, kind: str, center: tuple[float, float, float], size: tuple[float, float, float],
                 yaw: float = 0.0, color: tuple[float, float, float, float] | None = None,
                 texture: str | None = None, name: str = "") -> int:
+        """Add a static box (wall, furniture, artwork, machine); returns its index in ``boxes``."""
         self.boxes.append(Box(kind, tuple(map(float, center)), tuple(map(float, size)), float(yaw),
                               color or self.color(), texture, name))
         return len(self.boxes) - 1
@@ -168,12 +170,14 @@ class _Builder:
 
     def furniture(self, center: tuple[float, float], size: tuple[float, float, float], yaw: float,
                   name: str) -> int:
+        """Add a piece of furniture standing on the floor; returns its box index."""
         return self.add_box("furniture", (center[0], center[1], size[2] / 2), size, yaw,
                             self.color("warm" if self.rng.random() < 0.6 else None),
                             self.texture() if self.rng.random() < 0.3 else None, name)
 
     # ---------------------------------------------------------------- people
     def person(self, behaviour: str, position: np.ndarray, heading: float, **kwargs: object) -> int:
+        """Add a person of a named behaviour; returns their index in ``people``."""
         self.people.append(PersonSpec(behaviour, np.asarray(position, float), float(heading),
                                       color_seed=int(self.rng.integers(1 << 30)), **kwargs))
         return len(self.people) - 1
@@ -195,12 +199,14 @@ class _Builder:
         self.zones.append(ActivityZone(person, box, polygon))
 
     def walker(self, start: np.ndarray, waypoints: np.ndarray, speed: float) -> int:
+        """Add a social-force walker following ``waypoints`` at ``speed`` [m/s]; returns the person index."""
         d = waypoints[0] - start
         return self.person("social_force", start, float(np.arctan2(d[1], d[0])), speed=speed,
                            waypoints=np.asarray(waypoints, float))
 
     def build(self, bounds: np.ndarray, robot_start: np.ndarray, waypoints: np.ndarray, task: str = "pass",
               default_context: Context = Context.OTHER) -> Layout:
+        """The finished :class:`Layout` (bounds, robot start, waypoints, task, context regions)."""
         pts = np.concatenate([r.polygon for r in self.regions], axis=0) if self.regions else bounds.reshape(2, 2)
         lo, hi = pts.min(axis=0) - 0.5, pts.max(axis=0) + 0.5
         return Layout(
@@ -215,7 +221,7 @@ class _Builder:
 # ------------------------------------------------------------------------------- formations
 
 
-def o_formation(builder: _Builder, center: np.ndarray, members: int, radius: float, opening_deg: float,
+def o_formation(builder: LayoutBuilder, center: np.ndarray, members: int, radius: float, opening_deg: float,
                 opening_direction: float, region_margin: float = 2.5) -> Group:
     """Place an O-formation and return its :class:`Group` (also appended to the builder).
 
@@ -247,7 +253,7 @@ def _circle(center: np.ndarray, radius: float, n: int = 24) -> np.ndarray:
     return np.asarray(center) + radius * np.stack([np.cos(a), np.sin(a)], axis=1)
 
 
-def queue_at_machine(builder: _Builder, machine: int, members: int, spacing: float, tilt: float,
+def queue_at_machine(builder: LayoutBuilder, machine: int, members: int, spacing: float, tilt: float,
                      region_margin: float = 1.8) -> Queue:
     """A straight queue in front of a machine, leaning by ``tilt`` [rad] from the machine's normal.
 
@@ -284,9 +290,9 @@ def _path_cuts_queue(start: np.ndarray, goal: np.ndarray, queue: Queue, position
 
 
 def build_hallway(p: HallwayLayout, rng: np.random.Generator, appearance: AppearanceConfig,
-                  origin: np.ndarray | None = None, builder: _Builder | None = None) -> tuple[_Builder, dict]:
+                  origin: np.ndarray | None = None, builder: LayoutBuilder | None = None) -> tuple[LayoutBuilder, dict]:
     """A corridor along +x from ``origin``; oncoming walkers. Returns the builder and key points."""
-    b = builder or _Builder(rng, appearance)
+    b = builder or LayoutBuilder(rng, appearance)
     o = np.zeros(2) if origin is None else origin
     length, width = p.length.sample(rng), p.width.sample(rng)
     color, texture = b.color(), b.texture() if rng.random() < 0.5 else None
@@ -324,7 +330,7 @@ def _hallway(scenario: Scenario, rng: np.random.Generator) -> Layout:
 def _attended_room(scenario: Scenario, rng: np.random.Generator, machine: bool) -> Layout:
     """Gallery or vending lobby: a person attends an object on the north wall; the path crosses between."""
     p = scenario.layout
-    b = _Builder(rng, scenario.appearance)
+    b = LayoutBuilder(rng, scenario.appearance)
     length, width = p.length.sample(rng), p.width.sample(rng)
     context = Context.VENDING_MACHINE if machine else Context.ART_GALLERY
     b.room(0, -width / 2, length, width / 2, context, "vending area" if machine else "gallery")
@@ -355,7 +361,7 @@ def _attended_room(scenario: Scenario, rng: np.random.Generator, machine: bool) 
                    default_context=context)
 
 
-def _decorate_gallery(b: _Builder, count: int, length: float, width: float, x_taken: float) -> None:
+def _decorate_gallery(b: LayoutBuilder, count: int, length: float, width: float, x_taken: float) -> None:
     """Hang ``count`` more artworks on free wall slots (north, south, and end walls)."""
     slots = [(x, width / 2, -np.pi / 2) for x in np.arange(1.2, length - 1.0, 1.8) if abs(x - x_taken) > 1.5]
     slots += [(x, -width / 2, np.pi / 2) for x in np.arange(1.2, length - 1.0, 1.8)]
@@ -365,7 +371,7 @@ def _decorate_gallery(b: _Builder, count: int, length: float, width: float, x_ta
         b.artwork(float(x), y, facing, b.rng.uniform(0.6, 1.3), b.rng.uniform(0.5, 1.0))
 
 
-def _add_walkers(b: _Builder, count: int, area: tuple[float, float, float, float]) -> None:
+def _add_walkers(b: LayoutBuilder, count: int, area: tuple[float, float, float, float]) -> None:
     """Walkers going back and forth between random points of an area (xmin, ymin, xmax, ymax)."""
     xmin, ymin, xmax, ymax = area
     if xmax <= xmin or ymax <= ymin:
@@ -385,7 +391,7 @@ def _vending(scenario: Scenario, rng: np.random.Generator) -> Layout:
 
 def _group(scenario: Scenario, rng: np.random.Generator) -> Layout:
     p: GroupLayout = scenario.layout
-    b = _Builder(rng, scenario.appearance)
+    b = LayoutBuilder(rng, scenario.appearance)
     length, width = p.length.sample(rng), p.width.sample(rng)
     room_context = Context(p.room_context)
     b.room(0, -width / 2, length, width / 2, room_context, "lobby")
@@ -410,7 +416,7 @@ def _group(scenario: Scenario, rng: np.random.Generator) -> Layout:
                    default_context=room_context)
 
 
-def _furnish_walls(b: _Builder, count: int, length: float, width: float, keep_clear: np.ndarray) -> None:
+def _furnish_walls(b: LayoutBuilder, count: int, length: float, width: float, keep_clear: np.ndarray) -> None:
     """Benches along the south wall, none within 1.5 m of ``keep_clear`` (the robot's start)."""
     for x in b.rng.uniform(1.0, length - 1.0, count):
         center = np.array([x, -width / 2 + 0.33])
@@ -420,7 +426,7 @@ def _furnish_walls(b: _Builder, count: int, length: float, width: float, keep_cl
 
 def _queue(scenario: Scenario, rng: np.random.Generator) -> Layout:
     p: QueueLayout = scenario.layout
-    b = _Builder(rng, scenario.appearance)
+    b = LayoutBuilder(rng, scenario.appearance)
     members, spacing = p.members.sample(rng), p.spacing.sample(rng)
     length = max(p.length.sample(rng), 6.0)
     width = max(p.width.sample(rng), members * spacing + 4.0)
@@ -466,7 +472,7 @@ _FURNITURE: dict[str, list[tuple[str, tuple[float, float, float]]]] = {
 }
 
 
-def furnish_home(b: _Builder, room: str, count: int, xmin: float, ymin: float, xmax: float, ymax: float,
+def furnish_home(b: LayoutBuilder, room: str, count: int, xmin: float, ymin: float, xmax: float, ymax: float,
                  keep_clear: list[np.ndarray], keep_line: np.ndarray | None = None) -> None:
     """Place ``count`` pieces of a room type along the walls and in the room.
 
@@ -509,7 +515,7 @@ def furnish_home(b: _Builder, room: str, count: int, xmin: float, ymin: float, x
 
 def _home(scenario: Scenario, rng: np.random.Generator) -> Layout:
     p: HomeLayout = scenario.layout
-    b = _Builder(rng, scenario.appearance)
+    b = LayoutBuilder(rng, scenario.appearance)
     length, width = p.length.sample(rng), p.width.sample(rng)
     room = p.room[int(rng.integers(len(p.room)))]
     b.room(0, -width / 2, length, width / 2, Context.OTHER, room)
@@ -524,7 +530,7 @@ def _home(scenario: Scenario, rng: np.random.Generator) -> Layout:
 def _building(scenario: Scenario, rng: np.random.Generator) -> Layout:
     """Corridor -> gallery -> lobby with a group -> vending area with a queue -> kitchen, along +x."""
     p: BuildingLayout = scenario.layout
-    b = _Builder(rng, scenario.appearance)
+    b = LayoutBuilder(rng, scenario.appearance)
     hall = HallwayLayout(length=p.corridor_length, width=p.corridor_width)
     _, info = build_hallway(hall, rng, scenario.appearance, origin=np.zeros(2), builder=b)
     cw, x = info["width"], info["length"]

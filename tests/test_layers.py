@@ -1,8 +1,9 @@
 """The layering of docs/architecture.md, enforced on the source.
 
 Layers, lowest first: the core (``usan_gym`` top-level modules) <- ``usan_gym.envs`` and
-``usan_gym.agents`` (neither imports the other) <- the applications ``usan_gym.datasets`` <-
-``usan_gym.training`` <- ``usan_gym.experiments`` <- ``usan_gym.cli``. A module may import its own
+``usan_gym.agents`` (neither imports the other) <- the applications ``usan_gym.experiments`` (the
+episode runner, evaluation, benchmarks) <- ``usan_gym.datasets`` <- ``usan_gym.training`` <-
+``usan_gym.cli``. A module may import its own
 layer and the ones below. The tests also reject import cycles, private names imported across packages
 and project imports inside functions (only heavy optional libraries may be imported there, each with
 a comment saying why).
@@ -19,8 +20,8 @@ FOLDERS = {"usan_gym": ROOT / "usan_gym", "usan_gym.envs": ROOT / "envs", "usan_
 
 #: Layer rank of each package; an import must not go to a higher rank. envs and agents share rank 1
 #: but may not import each other (checked separately).
-RANKS = {"core": 0, "usan_gym.envs": 1, "usan_gym.agents": 1, "usan_gym.datasets": 2, "usan_gym.training": 3,
-         "usan_gym.experiments": 4, "usan_gym.cli": 5}
+RANKS = {"core": 0, "usan_gym.envs": 1, "usan_gym.agents": 1, "usan_gym.experiments": 2, "usan_gym.datasets": 3,
+         "usan_gym.training": 4, "usan_gym.cli": 5}
 APPLICATIONS = ("usan_gym.cli", "usan_gym.experiments", "usan_gym.datasets", "usan_gym.training")
 
 #: Libraries that may be imported inside a function (slow to import, optional for env users).
@@ -164,9 +165,14 @@ def test_no_private_name_crosses_a_package() -> None:
 
 
 def _has_reason(path: Path, line: int) -> bool:
-    """A comment on the import's line or the line above it."""
+    """A comment on the import's line or above its block of consecutive import lines."""
     lines = path.read_text().splitlines()
-    return "#" in lines[line - 1] or (line >= 2 and lines[line - 2].strip().startswith("#"))
+    if "#" in lines[line - 1]:
+        return True
+    k = line - 2
+    while k >= 0 and lines[k].strip().startswith(("import ", "from ")):
+        k -= 1
+    return k >= 0 and lines[k].strip().startswith("#")
 
 
 def test_imports_inside_functions_are_only_heavy_optional_libraries_with_a_reason() -> None:

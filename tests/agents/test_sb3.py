@@ -25,7 +25,8 @@ from usan_gym.agents.sb3 import (
     space_from_json,
     space_to_json,
 )
-from usan_gym.training.sb3 import learning_curve, make_env, register, train
+from usan_gym.cli.train import register
+from usan_gym.training.sb3 import learning_curve, make_env, train
 
 SMALL = {"sensors": {"camera": {"width": 16, "height": 16}, "laser": {"beams": 31}},
          "task": {"max_episode_steps": 40}}

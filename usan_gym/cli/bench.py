@@ -6,7 +6,8 @@ import argparse
 import json
 
 from usan_gym.cli.common import env_ids
-from usan_gym.experiments.bench import bench_context, bench_env, bench_evaluate, bench_planner, bench_train
+from usan_gym.experiments.bench import bench_context, bench_env, bench_evaluate, bench_planner
+from usan_gym.training.sb3 import bench_train
 
 
 def cmd_bench(args: argparse.Namespace) -> int:

@@ -18,7 +18,6 @@ from usan_gym.agents.scene import Group, Scene, scan_to_points
 from usan_gym.agents.usan_agent import UsanAgent, goal_point, tracked_people
 from usan_gym.experiments.jobs import Job, run_local
 from usan_gym.experiments.runner import make_agent
-from usan_gym.training.sb3 import ppo_training_steps_per_s
 
 NO_IMAGE_KEYS = ("scan", "people", "people_mask", "goal", "velocity")
 
@@ -162,14 +161,6 @@ def bench_context(repeats: int = 50) -> dict[str, object]:
             "pinned_core": core}
 
 
-def bench_train(seconds: float = 20.0) -> dict[str, object]:
-    """``bench train``: PPO training throughput (env steps/s) with 2 subprocess envs, with and without the image."""
-    return {
-        "ppo_steps_per_s_image": ppo_training_steps_per_s(image=True, seconds=seconds),
-        "ppo_steps_per_s_no_image": ppo_training_steps_per_s(image=False, seconds=seconds),
-        "n_envs": 2,
-        "vec_env": "SubprocVecEnv",
-    }
 
 
 def bench_evaluate(episodes: int = 4, agent: str = "dwa", env_id: str = "usan/Hallway-v0") -> dict[str, object]:

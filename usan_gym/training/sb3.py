@@ -30,7 +30,7 @@ import usan_gym  # noqa: F401 - registers the ids in a fresh subprocess
 from usan_gym.agents.sb3 import (
     NO_IMAGE_KEYS,
     Sb3Agent,
-    _algo_class,
+    algo_class,
     export_policy,
     load_hyperparameters,
     load_vecnormalize_npz,
@@ -416,7 +416,7 @@ def train(algo: str, env_id: str, timesteps: int | None = None, n_envs: int | No
     if hp.get("checkpoint_freq", 0):
         callbacks.append(ckpt_cls(max(1, int(hp["checkpoint_freq"]) // n_envs), str(out / "checkpoints"),
                                   name_prefix=name))
-    cls = _algo_class(algo)
+    cls = algo_class(algo)
     try:
         if resume is not None:
             model = cls.load(str(resume), env=venv, device="cpu", tensorboard_log=str(out / "tb"))
@@ -531,3 +531,13 @@ def ppo_training_steps_per_s(image: bool, seconds: float = 30.0, env_id: str = "
         return (int(model.num_timesteps) - stop.start_steps) / max(stop.elapsed, 1e-9)
     finally:
         venv.close()
+
+
+def bench_train(seconds: float = 20.0) -> dict[str, object]:
+    """``bench train``: PPO training throughput (env steps/s) with 2 subprocess envs, with and without the image."""
+    return {
+        "ppo_steps_per_s_image": ppo_training_steps_per_s(image=True, seconds=seconds),
+        "ppo_steps_per_s_no_image": ppo_training_steps_per_s(image=False, seconds=seconds),
+        "n_envs": 2,
+        "vec_env": "SubprocVecEnv",
+    }
