@@ -9,7 +9,8 @@
   detections_mask, goal, velocity);
 * ``terminated`` on success or collision, ``truncated`` at ``task.max_episode_steps``;
 * ``info``: ``context``, ``visual_context``, ``rewards`` (each weighted term), ``metrics`` (running),
-  and at the end ``episode`` (the episode's metrics) and ``outcome``.
+  and at the end ``episode_metrics`` (the episode's metrics; not ``episode``, which Gymnasium's
+  ``RecordEpisodeStatistics`` and SB3's ``Monitor`` own) and ``outcome``.
 """
 
 from __future__ import annotations
@@ -167,7 +168,7 @@ class SocialNavEnv(gym.Env):
             outcome = ("success" if success else "collision_human" if hit_person
                        else "collision_obstacle" if hit_obstacle else "timeout")
             info["outcome"] = outcome
-            info["episode"] = self.metrics.finalize(outcome, self.state)
+            info["episode_metrics"] = self.metrics.finalize(outcome, self.state)
         if self.render_mode == "human":
             self.render()
         return obs, float(sum(rewards.values())), terminated, truncated, info

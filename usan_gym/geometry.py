@@ -151,3 +151,12 @@ def column_to_bearing(u: np.ndarray, hfov_rad: float, principal_u: float = 0.5) 
     """
     f = 0.5 / math.tan(0.5 * hfov_rad)
     return np.arctan((principal_u - np.asarray(u, dtype=np.float64)) / f)
+
+
+def scan_angles(n_beams: int, fov: float) -> np.ndarray:
+    """Bearings of a laser's beams [rad], counter-clockwise from -fov/2 to +fov/2 (the ``scan`` order).
+
+    The one definition of the beam order: the env's laser, the agents' scan points and the object
+    localization all use it.
+    """
+    return np.linspace(-0.5 * fov, 0.5 * fov, n_beams)

@@ -201,7 +201,7 @@ def check_random_episode(env: gym.Env, seed: int, action_seed: int) -> None:
     assert space.contains(obs), {k: (v.dtype, v.shape) for k, v in obs.items()}
     assert set(obs) == set(OBSERVATION_KEYS)
     assert_valid_context(info)
-    assert "episode" not in info and "outcome" not in info
+    assert "episode_metrics" not in info and "outcome" not in info
     ended_at, terminated, truncated = None, False, False
     for k, action in enumerate(random_actions(action_seed, MAX_STEPS + 1), start=1):
         obs, reward, terminated, truncated, info = env.step(action)
@@ -216,14 +216,14 @@ def check_random_episode(env: gym.Env, seed: int, action_seed: int) -> None:
         if terminated or truncated:
             ended_at = k
             break
-        assert "episode" not in info and "outcome" not in info
+        assert "episode_metrics" not in info and "outcome" not in info
     assert ended_at is not None and ended_at <= MAX_STEPS
     if truncated:
         assert ended_at == MAX_STEPS and info["outcome"] == "timeout"
     else:
         assert info["outcome"] != "timeout"
     assert info["outcome"] in OUTCOMES
-    episode = info["episode"]
+    episode = info["episode_metrics"]
     assert all(isinstance(v, float) and math.isfinite(v) for v in episode.values()), episode
     assert episode[info["outcome"]] == 1.0
     assert sum(episode[o] for o in OUTCOMES) == 1.0
@@ -434,7 +434,7 @@ def test_drive_straight_into_a_wall_is_an_obstacle_collision():
     try:
         _, info, steps = drive(env, turn_left_then_straight, 200)
         assert info["outcome"] == "collision_obstacle"
-        assert info["episode"]["collision_obstacle"] == 1.0 and info["episode"]["success"] == 0.0
+        assert info["episode_metrics"]["collision_obstacle"] == 1.0 and info["episode_metrics"]["success"] == 0.0
         assert info["rewards"]["collision"] < 0
         # The robot stopped touching the wall: centre within a radius (+ one step) of the wall face.
         layout = env.unwrapped.layout
@@ -479,7 +479,7 @@ def test_robot_touching_a_person_is_a_human_collision():
         _, reward, terminated, truncated, info = env.step(inner.limits.normalize(0.0, 0.0))
         assert terminated and not truncated
         assert info["outcome"] == "collision_human"
-        assert info["episode"]["collision_human"] == 1.0
+        assert info["episode_metrics"]["collision_human"] == 1.0
         assert info["rewards"]["collision"] == inner.scenario.rewards.collision
     finally:
         env.close()
@@ -493,11 +493,11 @@ def test_goal_controller_reaches_the_goal_in_an_empty_hallway():
         _, info, steps = drive(env, goal_controller(env.unwrapped.limits), 300)
         assert len(env.unwrapped.layout.people) == 0
         assert info["outcome"] == "success", info
-        assert info["episode"]["success"] == 1.0
-        assert all(isinstance(v, float) and math.isfinite(v) for v in info["episode"].values())
-        assert "min_person_distance" not in info["episode"]  # nobody there: absent, not inf
-        assert info["episode"]["time_to_goal"] == pytest.approx(steps * 0.1)
-        assert 0.0 < info["episode"]["spl"] <= 1.0
+        assert info["episode_metrics"]["success"] == 1.0
+        assert all(isinstance(v, float) and math.isfinite(v) for v in info["episode_metrics"].values())
+        assert "min_person_distance" not in info["episode_metrics"]  # nobody there: absent, not inf
+        assert info["episode_metrics"]["time_to_goal"] == pytest.approx(steps * 0.1)
+        assert 0.0 < info["episode_metrics"]["spl"] <= 1.0
         assert info["rewards"]["success"] > 0
         goal = env.unwrapped.layout.waypoints[-1]
         assert np.linalg.norm(env.unwrapped._pose[:2] - goal) <= env.unwrapped.scenario.task.goal_radius

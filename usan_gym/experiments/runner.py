@@ -29,7 +29,7 @@ class EpisodeRecord:
         steps: Control steps taken.
         total_reward: Sum of rewards.
         outcome: success / collision_human / collision_obstacle / timeout.
-        metrics: ``info["episode"]`` at the end.
+        metrics: ``info["episode_metrics"]`` at the end.
         contexts: ``info["context"]`` at every step (reset included).
         frames: Animation frames (top-down beside camera) when recorded.
         trace: Per-step records of the agent's decisions (agents with ``step_trace()``) with the true
@@ -159,8 +159,8 @@ def run_episode(env: gym.Env, agent: Any, env_id: str, agent_name: str, seed: in
         if terminated or truncated:
             break
     view = env.render() if final_view else None
-    return EpisodeRecord(env_id, agent_name, seed, steps, total, info["outcome"], info["episode"], contexts, frames,
-                         trace, np.asarray(path), view, time.perf_counter() - started)
+    return EpisodeRecord(env_id, agent_name, seed, steps, total, info["outcome"], info["episode_metrics"], contexts,
+                         frames,                          trace, np.asarray(path), view, time.perf_counter() - started)
 
 
 def write_run(records: list[EpisodeRecord], out: Path, fps: float, video_format: str = "gif") -> list[Path]:
