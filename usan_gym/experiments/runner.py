@@ -160,7 +160,7 @@ def run_episode(env: gym.Env, agent: Any, env_id: str, agent_name: str, seed: in
             break
     view = env.render() if final_view else None
     return EpisodeRecord(env_id, agent_name, seed, steps, total, info["outcome"], info["episode_metrics"], contexts,
-                         frames,                          trace, np.asarray(path), view, time.perf_counter() - started)
+                         frames, trace, np.asarray(path), view, time.perf_counter() - started)
 
 
 def write_run(records: list[EpisodeRecord], out: Path, fps: float, video_format: str = "gif") -> list[Path]:
