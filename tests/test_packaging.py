@@ -1,4 +1,4 @@
-"""The folder -> import-root mapping of DESIGN section 2 stays complete and honest."""
+"""The folder -> import-root mapping (docs/architecture.md, "Layers") stays complete and honest."""
 
 from __future__ import annotations
 

@@ -11,7 +11,7 @@ from usan_gym.training.sb3 import bench_train
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    """Benchmarks of DESIGN section 10."""
+    """Run one benchmark (docs/architecture.md, "Speed") and print it (JSON for every part but env)."""
     if args.part == "planner":
         result = bench_planner()
     elif args.part == "context":

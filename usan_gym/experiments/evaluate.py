@@ -1,8 +1,8 @@
 """``usan-gym evaluate``: agents x envs x seeded episodes -> episodes.csv, summary.json, tables, plots.
 
 Every agent meets the same episode seeds, so each comparison is paired (same layout, same people).
-The local backend runs episodes in worker processes on this machine; results do not depend on the
-number of workers (each episode is a pure function of env id, agent and seed).
+The episodes run as :mod:`usan_gym.experiments.jobs` (local worker processes) or on Ray; results do not
+depend on the number of workers (each episode is a pure function of env id, agent and seed).
 """
 
 from __future__ import annotations
@@ -37,8 +37,6 @@ TABLE_METRICS: tuple[tuple[str, str], ...] = (
 )
 
 
-
-
 @dataclass
 class EvaluationResult:
     """Everything an evaluation produced."""
@@ -48,21 +46,11 @@ class EvaluationResult:
     files: list[Path] = field(default_factory=list)
 
 
-# ---------------------------------------------------------------------------------------- workers
-
-
-
-
-
-
-
-
-
 # ---------------------------------------------------------------------------------------- outputs
 
 
 def summarize(records: Sequence[EpisodeRecord], config: dict[str, Any]) -> dict[str, Any]:
-    """``summary.json`` (DESIGN section 11): one row per (env, agent) with means over episodes."""
+    """``summary.json`` (docs/architecture.md, "Stable outputs"): one row per (env, agent) with means over episodes."""
     rows = []
     keys = list(dict.fromkeys((r.env_id, r.agent) for r in records))
     for env_id, agent in keys:
@@ -118,12 +106,6 @@ def markdown_table(summary: dict[str, Any]) -> str:
         lines.append(f"| {row['env'].split('/')[1]} | {row['agent']} | {row['episodes']} | {row['success_rate']:.2f} | "
                      f"{row['collision_rate']:.2f} | {cells} |")
     return "\n".join(lines)
-
-
-
-
-
-
 
 
 def evaluate(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed: int, out: Path | None,
