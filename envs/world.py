@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pybullet as p
 
+from usan_gym.geometry import scan_angles
 from usan_gym.scenario import AppearanceConfig, CameraConfig, LaserConfig
 from usan_gym.types import DETECTION_CLASSES
 
@@ -120,7 +121,9 @@ class World:
         self.lighting = Lighting((0.3, 0.3, 1.0), (1, 1, 1), 0.6, 0.5)
         self.camera_height = camera.mount_height
         self.camera_pitch = np.radians(camera.pitch)
-        angles = np.radians(np.linspace(-laser.fov / 2, laser.fov / 2, laser.beams))
+        # scan_angles is linear in fov: bearings spaced in degrees, then converted, are bit-identical to the
+        # beams the golden rollouts pin (linspace over radians differs from them in the last bit).
+        angles = np.radians(scan_angles(laser.beams, laser.fov))
         self._beam_dirs = np.stack([np.cos(angles), np.sin(angles)], axis=1)
         self._beam_start = robot_radius + 0.01
         self._froms = np.full((laser.beams, 3), laser.mount_height)
