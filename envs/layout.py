@@ -1,6 +1,6 @@
 """The static description of one episode's world, in plain numpy: what the simulator builds.
 
-A scenario's layout builder (``usan_gym.envs.layouts``) samples a :class:`Layout` from the scenario and
+A scenario's layout builder (``usan_gym.envs.builders``) samples a :class:`Layout` from the scenario and
 the episode's generator; the PyBullet world, the people, the metrics and the top-down renderer all
 read this one object, so they never disagree about where a wall or an activity zone is.
 Coordinates are world-frame metres, angles radians, yaw measured counter-clockwise from +x.
@@ -18,7 +18,7 @@ from usan_gym.types import Context
 #: Box kinds. Every kind but "floor" collides and is seen by the laser.
 BOX_KINDS: tuple[str, ...] = ("wall", "furniture", "artwork", "vending_machine", "floor")
 
-#: Person behaviours (DESIGN section 4).
+#: Person behaviours (docs/architecture.md, "Environments").
 BEHAVIOURS: tuple[str, ...] = ("social_force", "spectator", "machine_user", "o_formation", "queue", "static")
 
 TASKS: tuple[str, ...] = ("pass", "join_group", "join_queue")
@@ -101,7 +101,7 @@ class PersonSpec:
 
 
 @dataclass
-class Group:
+class GroupSpec:
     """An O-formation: members on a circle facing its centre, with an opening.
 
     Attributes:
@@ -120,7 +120,7 @@ class Group:
 
 
 @dataclass
-class Queue:
+class QueueSpec:
     """A line of people waiting at a service point (a vending machine).
 
     Attributes:
@@ -140,7 +140,7 @@ class Queue:
 
 @dataclass
 class ActivityZone:
-    """The area between a person and the object they attend to (DESIGN section 5).
+    """The area between a person and the object they attend to (docs/architecture.md, "Metrics").
 
     Attributes:
         person: Index into :attr:`Layout.people`.
@@ -154,7 +154,7 @@ class ActivityZone:
 
 
 @dataclass
-class Corridor:
+class CorridorSpec:
     """A straight hallway section, for the stay-on-the-right metric.
 
     Attributes:
@@ -187,10 +187,10 @@ class Layout:
     robot_start: np.ndarray  # (x, y, yaw)
     waypoints: np.ndarray  # (n, 2): the tour; the last one is the final goal
     task: str = "pass"
-    groups: list[Group] = field(default_factory=list)
-    queues: list[Queue] = field(default_factory=list)
+    groups: list[GroupSpec] = field(default_factory=list)
+    queues: list[QueueSpec] = field(default_factory=list)
     activity_zones: list[ActivityZone] = field(default_factory=list)
-    corridors: list[Corridor] = field(default_factory=list)
+    corridors: list[CorridorSpec] = field(default_factory=list)
     default_context: Context = Context.OTHER
     _region_edges: tuple[np.ndarray, np.ndarray] | None = field(default=None, init=False, repr=False, compare=False)
     _wall_segments: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)

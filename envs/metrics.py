@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from usan_gym.envs.layout import Corridor, Group, Layout
+from usan_gym.envs.layout import CorridorSpec, GroupSpec, Layout
 from usan_gym.envs.state import WorldState
 from usan_gym.geometry import points_in_polygon, segments_intersect, wrap_angle
 from usan_gym.types import OUTCOMES
@@ -106,7 +106,7 @@ def in_any_polygon(point: np.ndarray, polygons: list[np.ndarray]) -> bool:
     return any(bool(points_in_polygon(p, poly)) for poly in polygons)
 
 
-def _travel_axis(corridor: Corridor, travel_direction: np.ndarray) -> np.ndarray:
+def _travel_axis(corridor: CorridorSpec, travel_direction: np.ndarray) -> np.ndarray:
     """Return the unit axis u signed along the travel direction d: ``t = sign(u . d) u``, sign(0) = +1."""
     u = np.asarray(corridor.end, dtype=np.float64) - np.asarray(corridor.start, dtype=np.float64)
     u = u / max(float(np.hypot(u[0], u[1])), 1e-12)
@@ -114,7 +114,7 @@ def _travel_axis(corridor: Corridor, travel_direction: np.ndarray) -> np.ndarray
     return -u if float(u @ d[:2]) < 0.0 else u
 
 
-def lateral_offset(point: np.ndarray, corridor: Corridor, travel_direction: np.ndarray) -> float:
+def lateral_offset(point: np.ndarray, corridor: CorridorSpec, travel_direction: np.ndarray) -> float:
     """Signed offset [m] of ``point`` from the corridor's centre line, positive = LEFT of travel.
 
     With ``u`` the unit axis ``start -> end`` and ``t = sign(u . travel_direction) u`` (the axis
@@ -136,7 +136,7 @@ def lateral_offset(point: np.ndarray, corridor: Corridor, travel_direction: np.n
     return float(t[0] * rel[1] - t[1] * rel[0])
 
 
-def inside_o_space(point: np.ndarray, group: Group) -> bool:
+def inside_o_space(point: np.ndarray, group: GroupSpec) -> bool:
     """Whether ``point`` (2,) is inside the group's O-space: ``|point - center| < o_space_radius`` [m]."""
     d = np.asarray(point, dtype=np.float64)[:2] - np.asarray(group.center, dtype=np.float64)[:2]
     return bool(math.hypot(float(d[0]), float(d[1])) < group.o_space_radius)

@@ -26,8 +26,8 @@ from usan_gym.geometry import integrate_unicycle, world_to_frame, wrap_angle
 from usan_gym.scenario import Scenario, load_scenario
 from usan_gym.types import OBSERVATION_KEYS, Context
 
+from .builders import build_layout
 from .layout import Layout
-from .layouts import build_layout
 from .metrics import EpisodeMetrics
 from .people import Crowd
 from .render import TopDownRenderer

@@ -13,7 +13,7 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import usan_gym
-from usan_gym.envs.layouts import WALL_THICKNESS
+from usan_gym.envs.builders import WALL_THICKNESS
 from usan_gym.envs.social_nav_env import SocialNavEnv
 from usan_gym.envs.world import World
 from usan_gym.scenario import deep_merge

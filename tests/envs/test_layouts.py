@@ -3,7 +3,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from usan_gym.envs.layouts import _path_cuts_queue, build_layout
+from usan_gym.envs.builders import build_layout, path_cuts_queue
 from usan_gym.envs.textures import STYLES, generate_texture
 from usan_gym.geometry import point_segment_distance, points_in_polygon, segments_intersect, wrap_angle
 from usan_gym.registration import SCENARIOS
@@ -89,7 +89,7 @@ def test_join_queue_literal_path_cuts_the_line() -> None:
         layout = _layout("join_queue", seed)
         (queue,) = layout.queues
         positions = np.array([p.position for p in layout.people])
-        assert _path_cuts_queue(layout.robot_start[:2], layout.waypoints[0], queue, positions), seed
+        assert path_cuts_queue(layout.robot_start[:2], layout.waypoints[0], queue, positions), seed
         order = (positions[queue.members] - queue.service_point) @ queue.axis
         assert np.all(np.diff(order) > 0)
         assert layout.context_at(positions[queue.members[1]]) is Context.QUEUE

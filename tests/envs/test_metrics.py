@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from usan_gym.envs.layout import ActivityZone, Box, Corridor, Group, Layout, PersonSpec, Queue
+from usan_gym.envs.layout import ActivityZone, Box, CorridorSpec, GroupSpec, Layout, PersonSpec, QueueSpec
 from usan_gym.envs.metrics import (
     CANONICAL_METRICS,
     STEP_FLAGS,
@@ -126,7 +126,7 @@ def test_polygon_set_matches_points_in_polygon():
 
 
 def test_lateral_offset_sign_follows_travel_direction():
-    cor = Corridor(np.array([0.0, 0.0]), np.array([10.0, 0.0]), 3.0)
+    cor = CorridorSpec(np.array([0.0, 0.0]), np.array([10.0, 0.0]), 3.0)
     p = np.array([5.0, 1.0])
     assert lateral_offset(p, cor, np.array([1.0, 0.0])) == pytest.approx(1.0)  # left of +x travel
     assert lateral_offset(p, cor, np.array([-2.0, 0.3])) == pytest.approx(-1.0)  # right of -x travel
@@ -135,7 +135,7 @@ def test_lateral_offset_sign_follows_travel_direction():
 
 
 def test_lateral_offset_diagonal_corridor():
-    cor = Corridor(np.array([0.0, 0.0]), np.array([4.0, 4.0]), 2.0)
+    cor = CorridorSpec(np.array([0.0, 0.0]), np.array([4.0, 4.0]), 2.0)
     # (0, 1) is left of travel towards +x+y, by 1/sqrt(2).
     assert lateral_offset(np.array([0.0, 1.0]), cor, np.array([1.0, 1.0])) == pytest.approx(math.sqrt(0.5))
     assert lateral_offset(np.array([0.0, 1.0]), cor, np.array([-1.0, -0.5])) == pytest.approx(-math.sqrt(0.5))
@@ -143,7 +143,7 @@ def test_lateral_offset_diagonal_corridor():
 
 
 def test_inside_o_space():
-    g = Group(np.array([2.0, 2.0]), 1.0, [0, 1, 2], 0.5, np.array([3.0, 2.0, math.pi]))
+    g = GroupSpec(np.array([2.0, 2.0]), 1.0, [0, 1, 2], 0.5, np.array([3.0, 2.0, math.pi]))
     assert inside_o_space(np.array([2.3, 2.0]), g)
     assert inside_o_space(np.array([2.0, 1.6]), g)
     assert not inside_o_space(np.array([2.5, 2.0]), g)  # on the boundary: strict
@@ -335,7 +335,7 @@ def test_activity_zone_time_and_inactive_owner():
 
 def test_o_space_and_join_group_errors():
     members = [(0.0, 0.9), (-0.9, 0.0), (0.0, -0.9)]
-    group = Group(np.array([0.0, 0.0]), 0.9, [0, 1, 2], 0.5, np.array([1.0, 0.0, math.pi]))
+    group = GroupSpec(np.array([0.0, 0.0]), 0.9, [0, 1, 2], 0.5, np.array([1.0, 0.0, math.pi]))
     layout = make_layout(members, groups=[group], task="join_group", waypoints=np.array([[0.0, 0.0]]))
     m = EpisodeMetrics(layout, R_ROBOT, R_PERSON, DT)
     m.reset(make_state((2.0, 0.0, math.pi), 0.0, members))
@@ -353,7 +353,7 @@ def test_o_space_and_join_group_errors():
 
 def _queue_layout() -> Layout:
     members = [(0.0, 0.0), (0.0, 1.0), (0.0, 2.0)]
-    queue = Queue([0, 1, 2], np.array([0.0, -1.0]), np.array([0.0, 1.0]), 1.0)
+    queue = QueueSpec([0, 1, 2], np.array([0.0, -1.0]), np.array([0.0, 1.0]), 1.0)
     return make_layout(members, queues=[queue], task="join_queue", waypoints=np.array([[0.0, -1.0]]))
 
 
@@ -404,7 +404,7 @@ def test_queue_members_from_active_and_explicit_positions():
 
 def _hallway_layout(person: tuple[float, float]) -> Layout:
     walls = [Box("wall", (5.0, 1.6, 1.0), (10.0, 0.2, 2.0)), Box("wall", (5.0, -1.6, 1.0), (10.0, 0.2, 2.0))]
-    cor = Corridor(np.array([0.0, 0.0]), np.array([10.0, 0.0]), 3.0)
+    cor = CorridorSpec(np.array([0.0, 0.0]), np.array([10.0, 0.0]), 3.0)
     return make_layout([person], boxes=walls, corridors=[cor])
 
 
@@ -469,7 +469,7 @@ def test_right_side_ratio_fallback_and_absence():
 
 
 def test_corridor_right_matches_lateral_offset():
-    cor = Corridor(np.array([1.0, 2.0]), np.array([7.0, 5.0]), 2.5)
+    cor = CorridorSpec(np.array([1.0, 2.0]), np.array([7.0, 5.0]), 2.5)
     layout = make_layout([], corridors=[cor])
     m = EpisodeMetrics(layout, R_ROBOT, R_PERSON, DT)
     m.reset(make_state((0.0, 0.0, 0.0)))

@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from usan_gym.envs.layout import Box, Group, Layout, PersonSpec, Queue
+from usan_gym.envs.layout import Box, GroupSpec, Layout, PersonSpec, QueueSpec
 from usan_gym.envs.people import MODE_LEAVE, ROBOT_RADIUS, Crowd
 from usan_gym.scenario import PeopleConfig, Range
 
@@ -148,7 +148,7 @@ def queue_layout(n: int = 4, spacing: float = 0.8) -> Layout:
     return Layout(
         bounds=(-1.0, -4.0, 10.0, 4.0), boxes=[machine], regions=[], people=people,
         robot_start=np.array([8.0, 3.0, 0.0]), waypoints=np.zeros((1, 2)),
-        queues=[Queue(list(range(n)), point, axis, spacing, machine=0)],
+        queues=[QueueSpec(list(range(n)), point, axis, spacing, machine=0)],
     )
 
 
@@ -201,7 +201,7 @@ def test_queue_keeps_order_and_advances():
 
 def standing_layout() -> Layout:
     art = Box("artwork", (5.0, 4.0, 1.5), (1.0, 0.05, 0.8))
-    group = Group(np.array([2.0, -2.0]), 1.0, [1, 2], 0.6, np.array([3.0, -2.0, np.pi]))
+    group = GroupSpec(np.array([2.0, -2.0]), 1.0, [1, 2], 0.6, np.array([3.0, -2.0, np.pi]))
     people = [
         PersonSpec("spectator", np.array([4.0, 2.0]), 0.0, attends=0),
         PersonSpec("o_formation", np.array([2.0, -1.0]), 0.0, group=0),

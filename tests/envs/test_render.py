@@ -9,7 +9,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from usan_gym.envs.layout import ActivityZone, Box, Corridor, Group, Layout, PersonSpec, Queue, Region
+from usan_gym.envs.layout import ActivityZone, Box, CorridorSpec, GroupSpec, Layout, PersonSpec, QueueSpec, Region
 from usan_gym.envs.render import (
     BOX_COLORS,
     CONTEXT_COLORS,
@@ -55,10 +55,10 @@ def make_layout() -> Layout:
         people=people,
         robot_start=np.array([1.0, 1.0, 0.0]),
         waypoints=np.array([[3.0, 1.0], [9.0, 5.0]]),
-        groups=[Group(np.array([6.0, 4.0]), 0.8, [1, 2, 3], 0.5, np.array([6.0, 3.2, np.pi / 2]))],
-        queues=[Queue([4, 5, 6], np.array([8.0, 1.0]), np.array([0.0, 1.0]), 0.8)],
+        groups=[GroupSpec(np.array([6.0, 4.0]), 0.8, [1, 2, 3], 0.5, np.array([6.0, 3.2, np.pi / 2]))],
+        queues=[QueueSpec([4, 5, 6], np.array([8.0, 1.0]), np.array([0.0, 1.0]), 0.8)],
         activity_zones=[ActivityZone(0, 2, np.array([[1.2, 3.8], [2.8, 3.8], [2.8, 5.45], [1.2, 5.45]]))],
-        corridors=[Corridor(np.array([4.0, 1.0]), np.array([10.0, 1.0]), 2.0)],
+        corridors=[CorridorSpec(np.array([4.0, 1.0]), np.array([10.0, 1.0]), 2.0)],
     )
 
 

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from usan_gym.envs.layouts import LayoutBuilder, o_formation, queue_at_machine
+from usan_gym.envs.builders import LayoutBuilder, o_formation, queue_at_machine
 from usan_gym.envs.people import Crowd
 from usan_gym.envs.tracking import PeopleTracker
 from usan_gym.scenario import AppearanceConfig, LaserConfig, PeopleConfig, TrackerConfig

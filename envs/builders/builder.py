@@ -1,0 +1,246 @@
+"""The :class:`LayoutBuilder`: the public toolkit every layout kind (and the formation dataset) builds with.
+
+A builder accumulates boxes, labelled regions, people and the metrics' ground truth (groups, queues,
+activity zones, corridors), drawing every appearance choice from the episode's generator, then
+:meth:`LayoutBuilder.build` returns the finished :class:`~usan_gym.envs.layout.Layout`. Distances in
+metres, angles in radians.
+"""
+
+from __future__ import annotations
+
+import colorsys
+
+import numpy as np
+
+from usan_gym.envs.layout import ActivityZone, Box, CorridorSpec, GroupSpec, Layout, PersonSpec, QueueSpec, Region
+from usan_gym.scenario import PALETTES, AppearanceConfig, PeopleConfig, Scenario
+from usan_gym.types import Context
+
+WALL_THICKNESS = 0.12
+WALL_HEIGHT = 2.6
+DOOR_WIDTH = 1.6
+PERSON_SHOULDER_HALF_WIDTH = 0.3
+#: Body radius of people when no scenario gives one: the scenario schema's default [m].
+DEFAULT_PERSON_RADIUS: float = PeopleConfig().radius
+
+RGBA = tuple[float, float, float, float]
+
+
+def rect(xmin: float, ymin: float, xmax: float, ymax: float) -> np.ndarray:
+    """Corners (4, 2) of an axis-aligned rectangle [m], counter-clockwise from (xmin, ymin)."""
+    return np.array([[xmin, ymin], [xmax, ymin], [xmax, ymax], [xmin, ymax]], dtype=np.float64)
+
+
+def circle_polygon(center: np.ndarray, radius: float, n: int = 24) -> np.ndarray:
+    """A regular ``n``-gon (n, 2) inscribed in the circle of ``radius`` [m] around ``center``."""
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    return np.asarray(center) + radius * np.stack([np.cos(a), np.sin(a)], axis=1)
+
+
+class LayoutBuilder:
+    """Accumulates the parts of a layout; small helpers keep the per-kind builders declarative.
+
+    Every random choice (palette, colours, textures, person colour seeds) comes from ``rng``, in the
+    order the helpers are called, so one generator fixes the whole episode.
+
+    Args:
+        rng: The episode's generator.
+        appearance: The scenario's appearance (palettes, colour jitter, texture styles).
+        person_radius: People's body radius [m] (the scenario's ``people.radius``); the O-space of a
+            group is the members' circle shrunk by it.
+
+    Attributes:
+        boxes, regions, people, groups, queues, zones, corridors: The parts added so far, in the order
+            of the :class:`~usan_gym.envs.layout.Layout` fields they fill.
+    """
+
+    def __init__(self, rng: np.random.Generator, appearance: AppearanceConfig,
+                 person_radius: float = DEFAULT_PERSON_RADIUS) -> None:
+        self.rng = rng
+        self.appearance = appearance
+        self.person_radius = float(person_radius)
+        self.palette = appearance.palette[int(rng.integers(len(appearance.palette)))]
+        self.boxes: list[Box] = []
+        self.regions: list[Region] = []
+        self.people: list[PersonSpec] = []
+        self.groups: list[GroupSpec] = []
+        self.queues: list[QueueSpec] = []
+        self.zones: list[ActivityZone] = []
+        self.corridors: list[CorridorSpec] = []
+
+    @classmethod
+    def for_scenario(cls, scenario: Scenario, rng: np.random.Generator) -> LayoutBuilder:
+        """A builder with the scenario's appearance and people's body radius."""
+        return cls(rng, scenario.appearance, scenario.people.radius)
+
+    # ---------------------------------------------------------------- appearance
+    def color(self, palette: str | None = None, alpha: float = 1.0) -> RGBA:
+        """An RGBA colour from a palette (HSV family), with the scenario's jitter."""
+        hue_c, hue_spread, sat, val = PALETTES[palette or self.palette]
+        h = (hue_c + self.rng.uniform(-hue_spread, hue_spread)) % 1.0
+        rgb = np.array(colorsys.hsv_to_rgb(h, self.rng.uniform(*sat), self.rng.uniform(*val)))
+        rgb = np.clip(rgb + self.rng.uniform(-1, 1, 3) * self.appearance.color_jitter, 0.0, 1.0)
+        return (float(rgb[0]), float(rgb[1]), float(rgb[2]), alpha)
+
+    def texture(self) -> str:
+        """A texture style drawn from the scenario's appearance."""
+        styles = self.appearance.texture_styles
+        return styles[int(self.rng.integers(len(styles)))]
+
+    # ---------------------------------------------------------------- geometry
+    def add_box(self, kind: str, center: tuple[float, float, float], size: tuple[float, float, float],
+                yaw: float = 0.0, color: RGBA | None = None, texture: str | None = None, name: str = "") -> int:
+        """Add a static box (wall, furniture, artwork, machine); returns its index in ``boxes``."""
+        self.boxes.append(Box(kind, tuple(map(float, center)), tuple(map(float, size)), float(yaw),
+                              color or self.color(), texture, name))
+        return len(self.boxes) - 1
+
+    def wall(self, p0: np.ndarray, p1: np.ndarray, color: RGBA, texture: str | None) -> None:
+        """A straight wall from p0 to p1 (centre line) [m]."""
+        p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+        d = p1 - p0
+        length = float(np.linalg.norm(d))
+        if length < 1e-6:
+            return
+        mid = 0.5 * (p0 + p1)
+        self.add_box("wall", (mid[0], mid[1], WALL_HEIGHT / 2), (length + WALL_THICKNESS, WALL_THICKNESS,
+                     WALL_HEIGHT), float(np.arctan2(d[1], d[0])), color, texture, "wall")
+
+    def wall_with_doors(self, p0: np.ndarray, p1: np.ndarray, doors: list[float], color: RGBA,
+                        texture: str | None) -> None:
+        """A wall with door gaps centred at the given distances along it [m]."""
+        p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+        length = float(np.linalg.norm(p1 - p0))
+        u = (p1 - p0) / length
+        cuts = [0.0]
+        for s in sorted(doors):
+            cuts += [s - DOOR_WIDTH / 2, s + DOOR_WIDTH / 2]
+        cuts.append(length)
+        for a, b in zip(cuts[::2], cuts[1::2], strict=True):
+            if b - a > 0.05:
+                self.wall(p0 + a * u, p0 + b * u, color, texture)
+
+    def room(self, xmin: float, ymin: float, xmax: float, ymax: float, context: Context, name: str,
+             doors: dict[str, list[float]] | None = None, skip: tuple[str, ...] = ()) -> tuple[RGBA, str | None]:
+        """Four walls (with doors given as positions along each side), a floor and a labelled region.
+
+        Args:
+            xmin: West wall x [m].
+            ymin: South wall y [m].
+            xmax: East wall x [m].
+            ymax: North wall y [m].
+            context: Ground-truth context of the room's region.
+            name: Region name.
+            doors: Side ("south", "north", "west", "east") -> door centre coordinates along that side
+                (x for south/north, y for west/east) [m].
+            skip: Sides not to build (shared with a neighbour that builds them).
+
+        Returns:
+            The wall colour and texture used, for decorating.
+        """
+        doors = doors or {}
+        wall_color, wall_texture = self.color(), (self.texture() if self.rng.random() < 0.5 else None)
+        sides = {
+            "south": ((xmin, ymin), (xmax, ymin), xmin),
+            "north": ((xmin, ymax), (xmax, ymax), xmin),
+            "west": ((xmin, ymin), (xmin, ymax), ymin),
+            "east": ((xmax, ymin), (xmax, ymax), ymin),
+        }
+        for side, (a, b, origin) in sides.items():
+            if side not in skip:
+                self.wall_with_doors(np.array(a), np.array(b), [d - origin for d in doors.get(side, [])],
+                                     wall_color, wall_texture)
+        self.add_box("floor", ((xmin + xmax) / 2, (ymin + ymax) / 2, -0.005), (xmax - xmin, ymax - ymin, 0.01),
+                     color=self.color("neutral" if self.rng.random() < 0.5 else None),
+                     texture=self.texture() if self.rng.random() < 0.5 else None, name=f"{name} floor")
+        self.regions.append(Region(name, context, rect(xmin, ymin, xmax, ymax)))
+        return wall_color, wall_texture
+
+    # ---------------------------------------------------------------- objects
+    def artwork(self, x: float, y_wall: float, facing: float, width: float, height: float) -> int:
+        """A framed picture hung on a wall face at (x, y_wall); ``facing`` = direction it faces [rad]."""
+        normal = np.array([np.cos(facing), np.sin(facing)])
+        tangent_yaw = facing + np.pi / 2
+        center = np.array([x, y_wall]) + normal * (WALL_THICKNESS / 2 + 0.03)
+        frame_color = self.color("dark" if self.rng.random() < 0.5 else "warm")
+        self.add_box("furniture", (center[0], center[1], 1.5), (width + 0.12, 0.04, height + 0.12), tangent_yaw,
+                     frame_color, None, "frame")
+        art_center = center + normal * 0.025
+        return self.add_box("artwork", (art_center[0], art_center[1], 1.5), (width, 0.02, height), tangent_yaw,
+                            self.color("vivid"), "painting", "artwork")
+
+    def vending_machine(self, x: float, y_wall: float, facing: float) -> int:
+        """A vending machine standing against a wall, front facing ``facing`` [rad]."""
+        normal = np.array([np.cos(facing), np.sin(facing)])
+        depth = 0.8
+        center = np.array([x, y_wall]) + normal * (WALL_THICKNESS / 2 + depth / 2 + 0.02)
+        return self.add_box("vending_machine", (center[0], center[1], 0.9), (0.95, depth, 1.8), facing + np.pi / 2,
+                            self.color("vivid"), "machine", "vending machine")
+
+    def furniture(self, center: tuple[float, float], size: tuple[float, float, float], yaw: float,
+                  name: str) -> int:
+        """Add a piece of furniture standing on the floor; returns its box index."""
+        return self.add_box("furniture", (center[0], center[1], size[2] / 2), size, yaw,
+                            self.color("warm" if self.rng.random() < 0.6 else None),
+                            self.texture() if self.rng.random() < 0.3 else None, name)
+
+    # ---------------------------------------------------------------- people
+    def person(self, behaviour: str, position: np.ndarray, heading: float, **kwargs: object) -> int:
+        """Add a person of a named behaviour; returns their index in ``people``."""
+        self.people.append(PersonSpec(behaviour, np.asarray(position, float), float(heading),
+                                      color_seed=int(self.rng.integers(1 << 30)), **kwargs))
+        return len(self.people) - 1
+
+    def activity_zone(self, person: int, box: int, margin: float) -> None:
+        """Trapezoid from the attended object's face (its width) to the person's shoulders, plus margin."""
+        b = self.boxes[box]
+        yaw = b.yaw
+        u = np.array([np.cos(yaw), np.sin(yaw)])  # along the object's width
+        p = self.people[person].position
+        c = np.asarray(b.center[:2])
+        n = p - c
+        n_len = float(np.linalg.norm(n))
+        n = n / max(n_len, 1e-9)
+        face = c + n * (b.size[1] / 2)
+        half_obj = b.size[0] / 2 + margin
+        half_person = PERSON_SHOULDER_HALF_WIDTH + margin
+        polygon = np.array([face - half_obj * u, face + half_obj * u, p + half_person * u, p - half_person * u])
+        self.zones.append(ActivityZone(person, box, polygon))
+
+    def walker(self, start: np.ndarray, waypoints: np.ndarray, speed: float) -> int:
+        """Add a social-force walker following ``waypoints`` at ``speed`` [m/s]; returns the person index."""
+        d = waypoints[0] - start
+        return self.person("social_force", start, float(np.arctan2(d[1], d[0])), speed=speed,
+                           waypoints=np.asarray(waypoints, float))
+
+    def build(self, bounds: np.ndarray, robot_start: np.ndarray, waypoints: np.ndarray, task: str = "pass",
+              default_context: Context = Context.OTHER) -> Layout:
+        """The finished :class:`Layout` (bounds, robot start, waypoints, task, context regions).
+
+        Args:
+            bounds: (xmin, ymin, xmax, ymax) [m], used only when no region was added; otherwise the
+                bounds are the regions' extent plus 0.5 m.
+            robot_start: (x [m], y [m], yaw [rad]).
+            waypoints: (n, 2) the robot's tour [m]; the last one is the final goal.
+            task: "pass", "join_group" or "join_queue".
+            default_context: Context outside every region.
+        """
+        pts = np.concatenate([r.polygon for r in self.regions], axis=0) if self.regions else bounds.reshape(2, 2)
+        lo, hi = pts.min(axis=0) - 0.5, pts.max(axis=0) + 0.5
+        return Layout(
+            bounds=(float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])),
+            boxes=self.boxes, regions=self.regions, people=self.people,
+            robot_start=np.asarray(robot_start, float), waypoints=np.atleast_2d(np.asarray(waypoints, float)),
+            task=task, groups=self.groups, queues=self.queues, activity_zones=self.zones,
+            corridors=self.corridors, default_context=default_context,
+        )
+
+
+def add_walkers(b: LayoutBuilder, count: int, area: tuple[float, float, float, float]) -> None:
+    """Walkers going back and forth between random points of an area (xmin, ymin, xmax, ymax) [m]."""
+    xmin, ymin, xmax, ymax = area
+    if xmax <= xmin or ymax <= ymin:
+        return
+    for _ in range(count):
+        pts = np.stack([b.rng.uniform(xmin, xmax, 4), b.rng.uniform(ymin, ymax, 4)], axis=1)
+        b.walker(pts[0], pts[1:], b.rng.uniform(0.6, 1.1))
