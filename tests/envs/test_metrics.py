@@ -12,8 +12,9 @@ from usan_gym.envs.metrics import (
     CANONICAL_METRICS,
     STEP_FLAGS,
     SUPPLEMENTARY_METRICS,
+    CorridorSides,
     EpisodeMetrics,
-    _PolygonSet,
+    PolygonSet,
     accelerations,
     crosses_queue_line,
     in_any_polygon,
@@ -22,6 +23,7 @@ from usan_gym.envs.metrics import (
     lateral_offset,
     queue_tail_goal,
     reference_path_length,
+    step_crosses_queue,
     surface_distances,
 )
 from usan_gym.envs.state import WorldState
@@ -118,7 +120,7 @@ def test_polygon_set_matches_points_in_polygon():
     rng = np.random.default_rng(3)
     ell = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0]])
     quad = np.array([[3.0, -1.0], [5.0, 0.0], [4.5, 2.0], [3.2, 1.0]])
-    pset = _PolygonSet([ell, quad])
+    pset = PolygonSet([ell, quad])
     for p in rng.uniform(-1.0, 6.0, size=(400, 2)):
         got = pset.contains(float(p[0]), float(p[1]))
         assert got[0] == bool(points_in_polygon(p, ell))
@@ -168,7 +170,7 @@ def test_step_crosses_prefilter_is_exact():
         q = np.cumsum(rng.normal(0.0, 0.7, size=(4, 2)), axis=0)
         p0 = rng.uniform(-2.0, 2.0, 2)
         p1 = p0 + rng.normal(0.0, 0.8, 2)
-        assert EpisodeMetrics._step_crosses(p0, p1, q) == crosses_queue_line(p0, p1, q)
+        assert step_crosses_queue(p0, p1, q) == crosses_queue_line(p0, p1, q)
 
 
 def test_queue_tail_goal():
@@ -470,9 +472,7 @@ def test_right_side_ratio_fallback_and_absence():
 
 def test_corridor_right_matches_lateral_offset():
     cor = CorridorSpec(np.array([1.0, 2.0]), np.array([7.0, 5.0]), 2.5)
-    layout = make_layout([], corridors=[cor])
-    m = EpisodeMetrics(layout, R_ROBOT, R_PERSON, DT)
-    m.reset(make_state((0.0, 0.0, 0.0)))
+    sides = CorridorSides([cor], 0, passing_range=6.0)
     rng = np.random.default_rng(11)
     u = (cor.end - cor.start) / np.linalg.norm(cor.end - cor.start)
     n = np.array([-u[1], u[0]])
@@ -480,7 +480,7 @@ def test_corridor_right_matches_lateral_offset():
         p = cor.start + rng.uniform(-0.5, 7.2) * u + rng.uniform(-1.6, 1.6) * n
         yaw = rng.uniform(-math.pi, math.pi)
         state = make_state((p[0], p[1], yaw))
-        inside, passing, right = m._corridor_step(state, float(p[0]), float(p[1]))
+        inside, passing, right = sides.step(state, float(p[0]), float(p[1]))
         assert inside == bool(points_in_polygon(p, cor.polygon))
         assert not passing
         if inside:
