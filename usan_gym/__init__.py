@@ -10,11 +10,13 @@ Importing the package registers the environments::
 from __future__ import annotations
 
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from usan_gym.registration import SCENARIOS, register_envs
-from usan_gym.scenario import Scenario, load_scenario
 from usan_gym.types import Context, RobotLimits
+
+if TYPE_CHECKING:
+    from usan_gym.scenario import Scenario, load_scenario
 
 __version__ = "0.1.0"
 
@@ -24,9 +26,15 @@ ENV_IDS: tuple[str, ...] = register_envs()
 __all__ = ["ENV_IDS", "SCENARIOS", "Context", "RobotLimits", "Scenario", "__version__", "agents", "envs",
            "load_scenario"]
 
+#: Subpackages and names loaded on first use: ``agents`` pulls in torch, and the scenario schema pulls in
+#: pydantic (about 0.1 s), neither of which registering the env ids needs.
+_SUBPACKAGES: tuple[str, ...] = ("agents", "envs")
+_LAZY_NAMES: dict[str, str] = {"Scenario": "usan_gym.scenario", "load_scenario": "usan_gym.scenario"}
+
 
 def __getattr__(name: str) -> Any:
-    # Subpackages load on first use: `usan_gym.agents` pulls in torch, which plain env users don't need.
-    if name in ("agents", "envs"):
+    if name in _SUBPACKAGES:
         return importlib.import_module(f"usan_gym.{name}")
+    if name in _LAZY_NAMES:
+        return getattr(importlib.import_module(_LAZY_NAMES[name]), name)
     raise AttributeError(f"module 'usan_gym' has no attribute {name!r}")

@@ -10,14 +10,25 @@ so a user reads ``configs/scenarios/hallway.yaml: field 'layout.width': ...`` in
 
 from __future__ import annotations
 
+import types
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Annotated, Any, TypeVar, Union, get_args, get_origin
 
 import pydantic
 import yaml
 
 M = TypeVar("M", bound="StrictModel")
+T = TypeVar("T")
+
+
+def _list_to_tuple(value: Any) -> Any:
+    """YAML has lists, the models hold tuples (strict mode alone would reject a list)."""
+    return tuple(value) if isinstance(value, list) else value
+
+
+#: A tuple field that also takes a YAML list; the items stay strictly typed (``Items[str]``).
+Items = Annotated[tuple[T, ...], pydantic.BeforeValidator(_list_to_tuple)]
 
 
 class ConfigError(ValueError):
@@ -36,8 +47,38 @@ def field_error(source: str, field: str, message: str) -> ConfigError:
     return ConfigError(f"{source}: field '{field or '<root>'}': {message}")
 
 
-def _dotted(location: tuple[Any, ...], prefix: str) -> str:
-    """A pydantic error location as a dotted path (union branch tags and list indices folded in)."""
+def _union_branch(annotation: Any, discriminator: str, tag: Any) -> Any:
+    """The member of a discriminated union whose ``discriminator`` field defaults to ``tag`` (else None)."""
+    for member in get_args(annotation) if get_origin(annotation) in (Union, types.UnionType) else ():
+        fields = getattr(member, "model_fields", {})
+        if discriminator in fields and fields[discriminator].default == tag:
+            return member
+    return None
+
+
+def _without_tags(model: type[pydantic.BaseModel], location: tuple[Any, ...]) -> list[Any]:
+    """An error location without the branch tags that pydantic inserts after a discriminated-union field.
+
+    ``("layout", "hallway", "width")`` names the field ``layout.width`` of the file; the tag is found by
+    walking the model's fields along the location.
+    """
+    kept: list[Any] = []
+    current: Any = model
+    items = iter(location)
+    for item in items:
+        kept.append(item)
+        field = getattr(current, "model_fields", {}).get(item) if isinstance(item, str) else None
+        if field is None:
+            current = None
+            continue
+        current = field.annotation
+        if isinstance(field.discriminator, str):
+            current = _union_branch(current, field.discriminator, next(items, None))
+    return kept
+
+
+def _dotted(location: tuple[Any, ...] | list[Any], prefix: str) -> str:
+    """A pydantic error location as a dotted path (validator labels dropped, list indices folded in)."""
     parts = [prefix] if prefix else []
     for item in location:
         if isinstance(item, int):
@@ -52,10 +93,16 @@ def _message(error: Mapping[str, Any]) -> str:
     kind, msg = error["type"], error["msg"]
     if kind == "extra_forbidden":
         return "unknown key"
-    if kind == "missing":
+    if kind in ("missing", "union_tag_not_found"):
         return "required key is missing"
     if kind in ("value_error", "assertion_error"):
         return msg.removeprefix("Value error, ").removeprefix("Assertion failed, ")
+    if kind == "union_tag_invalid":
+        return f"must be one of [{error['ctx']['expected_tags']}], got {error['ctx']['tag']!r}"
+    if kind in ("model_type", "model_attributes_type", "dict_type"):
+        return f"must be a mapping, got {error['input']!r}"
+    if kind in ("tuple_type", "list_type"):
+        return f"must be a list, got {error['input']!r}"
     return f"{msg}, got {error['input']!r}" if "input" in error and not isinstance(error["input"], dict) else msg
 
 
@@ -76,8 +123,28 @@ def validate(model: type[M], data: Any, source: str, prefix: str = "") -> M:
     try:
         return model.model_validate(dict(data))
     except pydantic.ValidationError as err:
-        problems = [f"field '{_dotted(e['loc'], prefix) or '<root>'}': {_message(e)}" for e in err.errors()]
+        problems = [f"field '{_dotted(_location(model, e), prefix) or '<root>'}': {_message(e)}"
+                    for e in err.errors()]
         raise ConfigError(f"{source}: " + "; ".join(problems)) from None
+
+
+def _location(model: type[pydantic.BaseModel], error: Mapping[str, Any]) -> list[Any]:
+    """Where an error points in the file; a bad or missing union tag points at the tag's key."""
+    location = _without_tags(model, tuple(error["loc"]))
+    if error["type"] in ("union_tag_invalid", "union_tag_not_found"):
+        location.append(error["ctx"]["discriminator"].strip("'"))
+    return location
+
+
+def deep_merge(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """Merge nested mappings: values of ``overrides`` replace those of ``base``, mappings merge key by key."""
+    merged = dict(base)
+    for key, value in overrides.items():
+        if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
+            merged[key] = deep_merge(merged[key], value)
+        else:
+            merged[key] = value
+    return merged
 
 
 def read_yaml(text: str, source: str) -> Any:
