@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import time
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -94,7 +93,7 @@ def test_oncoming_robot_pushes_walker_aside():
 def test_walkers_do_not_penetrate_walls(wall_strength):
     """Default walls repel; weak walls let walkers press on them, and the contact step must hold them."""
     cfg = PeopleConfig()
-    cfg = replace(cfg, social_force=replace(cfg.social_force, wall_strength=wall_strength))
+    cfg = cfg.model_copy(update={"social_force": cfg.social_force.model_copy(update={"wall_strength": wall_strength})})
     people = [walker([3.0, 0.0], [6.0, 8.0]), walker([10.0, 1.0], [14.0, -9.0], speed=1.6)]
     furniture = [Box("furniture", (8.0, 0.0, 0.4), (0.6, 0.6, 0.8), yaw=0.5)]
     layout = corridor_layout(people, extra_boxes=furniture)
@@ -153,7 +152,7 @@ def queue_layout(n: int = 4, spacing: float = 0.8) -> Layout:
 
 
 def test_queue_keeps_order_and_advances():
-    cfg = replace(PeopleConfig(), queue_service_time=Range(2.0, 2.0))
+    cfg = PeopleConfig(queue_service_time=Range(2.0, 2.0))
     layout = queue_layout()
     q = layout.queues[0]
     crowd = Crowd(layout, cfg, np.random.default_rng(1), DT)
@@ -214,7 +213,7 @@ def standing_layout() -> Layout:
 
 
 def test_standing_people_sway_around_anchor_and_face_targets():
-    cfg = replace(PeopleConfig(), sway_std=0.01)
+    cfg = PeopleConfig(sway_std=0.01)
     layout = standing_layout()
     anchors = np.array([p.position for p in layout.people])
     crowd = Crowd(layout, cfg, np.random.default_rng(3), DT)
