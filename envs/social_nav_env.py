@@ -123,7 +123,7 @@ class SocialNavEnv(gym.Env):
         rng = self.np_random
         self.layout = build_layout(self.scenario, rng)
         self.world.build(self.layout, rng, self.scenario.appearance)
-        self.crowd = Crowd(self.layout, self.scenario.people, rng, self.dt)
+        self.crowd = Crowd(self.layout, self.scenario.people, rng, self.dt, self.limits.radius)
         self.tracker.reset(rng)
         self._pose = np.asarray(self.layout.robot_start, dtype=np.float64).copy()
         self._velocity = np.zeros(2)

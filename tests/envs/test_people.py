@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from usan_gym.envs.layout import Box, GroupSpec, Layout, PersonSpec, QueueSpec
-from usan_gym.envs.people import MODE_LEAVE, ROBOT_RADIUS, Crowd
+from usan_gym.envs.people import MODE_LEAVE, Crowd
 from usan_gym.scenario import PeopleConfig, Range
 
 DT = 0.1
@@ -73,9 +73,23 @@ def test_walker_keeps_clearance_from_standing_robot(offset):
     crowd = Crowd(corridor_layout([walker([2.0, offset], [18.0, offset])]), cfg, np.random.default_rng(0), DT)
     clearance = []
     run(crowd, 250, robot=robot,
-        each=lambda c: clearance.append(np.linalg.norm(c.positions[0] - robot) - cfg.radius - ROBOT_RADIUS))
+        each=lambda c: clearance.append(np.linalg.norm(c.positions[0] - robot) - cfg.radius - crowd.robot_radius))
     assert min(clearance) >= 0.3
     assert crowd.positions[0, 0] > 17.5  # it went around, not stuck behind the robot
+
+
+def test_walker_clearance_follows_the_robot_radius():
+    """The walkers keep clear of the robot's surface: a bigger robot is passed further from its centre."""
+    cfg = PeopleConfig()
+    robot = np.array([10.0, 0.0])
+    closest = {}
+    for radius in (0.26, 0.6):
+        crowd = Crowd(corridor_layout([walker([2.0, 0.0], [18.0, 0.0])]), cfg, np.random.default_rng(0), DT,
+                      robot_radius=radius)
+        centre = []
+        run(crowd, 250, robot=robot, each=lambda c, out=centre: out.append(np.linalg.norm(c.positions[0] - robot)))
+        closest[radius] = min(centre)
+    assert closest[0.6] > closest[0.26] + 0.05
 
 
 def test_oncoming_robot_pushes_walker_aside():

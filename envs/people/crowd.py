@@ -1,53 +1,25 @@
-"""Kinematic people: positions computed in numpy each control step (DESIGN section 4, "People").
+"""The :class:`Crowd`: every person of one episode, advanced by named behaviours each control step.
 
-The PyBullet world reads :attr:`Crowd.positions`, :attr:`Crowd.headings` and :attr:`Crowd.active`
-after every :meth:`Crowd.step` and pushes the poses; this module knows nothing about PyBullet.
-
-Behaviours (:data:`usan_gym.envs.layout.BEHAVIOURS`):
-
-* ``social_force`` walkers follow the Helbing & Molnar social force model, vectorized over walkers,
-  other people, obstacle boxes and the robot (:func:`driving_acceleration`, :func:`pair_repulsion`,
-  :func:`obstacle_repulsion`). They visit their waypoints in turn and stand at the last one.
-* ``spectator`` / ``machine_user`` stand facing the attended box, ``o_formation`` members stand facing
-  the group centre, ``static`` people keep their heading. Standing people sway:
-  ``position = anchor + N(0, sway_std)`` drawn afresh every step (the sway does not accumulate), with
-  a reported velocity of zero.
-* ``queue`` members wait at slots ``service_point + k * spacing * axis`` (k = 0 is the head). The head
-  is served for a sampled service time, then leaves as a social-force walker (sideways, then towards
-  the nearest bounds edge) and is deactivated; the others move up one slot at
-  :data:`QUEUE_WALK_SPEED`, keeping their order, facing the service point.
-
-Inactive people neither move nor repel. Internally the force computations hold 2D vectors as complex
-numbers ``x + i y`` (a rotation is a product, a dot product ``a . b = Re(a conj(b))``), which halves
-the number of numpy calls; the public arrays are ordinary (P, 2) floats sharing that memory.
-Coordinates are world-frame metres, angles radians, times seconds.
+The behaviours are described in the package docstring (:mod:`usan_gym.envs.people`). World-frame
+metres, radians, seconds.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from usan_gym.envs.layout import Layout, PersonSpec
-from usan_gym.scenario import PeopleConfig, SocialForceConfig
+from usan_gym.scenario import PeopleConfig, RobotConfig
 
-#: The robot's body radius as seen by the walkers [m] (Pioneer 3-DX footprint).
-ROBOT_RADIUS: float = 0.26
-#: Look-ahead of the relative step in the elliptical repulsion (Johansson & Helbing's dt) [s].
-LOOKAHEAD: float = 2.0
-#: Weight of the sidestep (tangential) part of the repulsion from bodies ahead (see :func:`pair_repulsion`).
-SIDESTEP: float = 1.0
-#: A walker passes a body ahead on the right unless it is already this far to its left [m].
-KEEP_RIGHT_TIE: float = 0.1
+from .forces import ObstacleField, as_complex, driving_acceleration, obstacle_repulsion, pair_repulsion
+from .queues import QueueState, leave_waypoints
+
+#: The robot's body radius the walkers keep clear of when no scenario gives one: the schema's default [m].
+DEFAULT_ROBOT_RADIUS: float = RobotConfig().radius
 #: A walker advances to its next waypoint within this distance [m].
 WAYPOINT_RADIUS: float = 0.3
 #: Speed at which queue members walk up to their new slot [m/s].
 QUEUE_WALK_SPEED: float = 0.6
-#: A leaving queue head first walks this far perpendicular to the queue axis [m].
-LEAVE_SIDESTEP: float = 2.5
-#: A leaving queue head's final point stays this far inside the layout bounds [m].
-LEAVE_MARGIN: float = 0.5
 #: A leaving queue head is deactivated after this long at the latest [s].
 LEAVE_TIMEOUT: float = 20.0
 #: Headings of walkers follow the velocity above this speed [m/s].
@@ -57,240 +29,6 @@ SLOT_TOLERANCE: float = 1e-3
 
 #: Motion modes of a person (walking modes last, so ``mode >= MODE_WALK`` selects social-force walkers).
 MODE_STAND, MODE_QUEUE, MODE_WALK, MODE_LEAVE = 0, 1, 2, 3
-
-
-def as_complex(xy: np.ndarray) -> np.ndarray:
-    """View a C-contiguous float64 (N, 2) array as complex (N,) ``x + i y`` (shared memory, no copy)."""
-    return xy.view(np.complex128).reshape(xy.shape[:-1])
-
-
-# ------------------------------------------------------------------------------------------- forces
-
-
-class ObstacleField:
-    """The colliding boxes of a layout as oriented rectangles, for vectorized closest-point queries.
-
-    The closest point of a rectangle's boundary is the closest point over its four footprint edges
-    (:meth:`Layout.obstacle_segments`); working in each box's own frame gets it, and the inside/outside
-    sign, without a loop over edges. Each box acts through its own closest point, so a person between
-    two walls feels both.
-    """
-
-    def __init__(self, layout: Layout) -> None:
-        """Collect centres, half extents and orientations of every colliding box.
-
-        Args:
-            layout: The episode's layout; boxes with ``collides`` False (floors) are left out.
-        """
-        boxes = [b for b in layout.boxes if b.collides]
-        self.count: int = len(boxes)
-        self.center: np.ndarray = np.array([complex(*b.center[:2]) for b in boxes], dtype=np.complex128)
-        self.half_x: np.ndarray = np.array([0.5 * b.size[0] for b in boxes], dtype=np.float64)
-        self.half_y: np.ndarray = np.array([0.5 * b.size[1] for b in boxes], dtype=np.float64)
-        self.rot: np.ndarray = np.exp(1j * np.array([b.yaw for b in boxes], dtype=np.float64))
-
-    def geometry(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Outward normals and signed distances from every box to every point.
-
-        In box b's frame (``l = (z - c_b) conj(e^{i yaw_b})``, half extents h) the signed distance is the
-        box SDF ``d = |max(q, 0)| + min(max(q_x, q_y), 0)`` with ``q = |l| - h`` per axis; the normal is
-        ``sign(l) max(q, 0) / |max(q, 0)|`` outside and ``sign(l)`` along the axis of least penetration
-        inside, rotated back by ``e^{i yaw_b}``.
-
-        Args:
-            z: (N,) complex query points [m].
-
-        Returns:
-            normals (N, B) complex: unit vectors from the box towards the point (out of the box).
-            distances (N, B): signed distance from the box boundary [m], negative inside.
-        """
-        local = (z[:, None] - self.center[None, :]) * self.rot.conj()[None, :]
-        lx, ly = local.real, local.imag
-        qx, qy = np.abs(lx) - self.half_x, np.abs(ly) - self.half_y
-        ox, oy = np.maximum(qx, 0.0), np.maximum(qy, 0.0)
-        out = np.hypot(ox, oy)
-        outside = out > 0.0
-        inv = 1.0 / np.maximum(out, 1e-12)
-        gx = np.where(outside, ox * inv, qx >= qy) * np.sign(lx)
-        gy = np.where(outside, oy * inv, qy > qx) * np.sign(ly)
-        normals = (gx + 1j * gy) * self.rot[None, :]
-        return normals, out + np.minimum(np.maximum(qx, qy), 0.0)
-
-
-def driving_acceleration(
-    z: np.ndarray, v: np.ndarray, goals: np.ndarray, speeds: np.ndarray, tau: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Relaxation towards the desired velocity: ``a = (v0 e - v) / tau``, ``e = (g - x) / |g - x|``.
-
-    Args:
-        z: (W,) complex walker positions x [m].
-        v: (W,) complex velocities [m/s].
-        goals: (W,) complex current waypoints g [m].
-        speeds: (W,) preferred speeds v0 [m/s].
-        tau: Relaxation time [s].
-
-    Returns:
-        acceleration (W,) complex [m/s^2] and the desired directions e (W,) complex (zero at the goal).
-    """
-    to_goal = goals - z
-    e = to_goal / np.maximum(np.abs(to_goal), 1e-9)
-    return (speeds * e - v) / tau, e
-
-
-def pair_repulsion(
-    z: np.ndarray,
-    v: np.ndarray,
-    e: np.ndarray,
-    sources: np.ndarray,
-    source_velocities: np.ndarray,
-    mask: np.ndarray,
-    strength: np.ndarray,
-    fall_off: np.ndarray,
-    contact: np.ndarray,
-    anisotropy: float,
-) -> np.ndarray:
-    """Anisotropic, anticipating exponential repulsion of walkers from bodies (people and the robot).
-
-    For walker i and source j, with ``r = x_i - x_j``, ``d = |r|`` and the relative step
-    ``y = (v_j - v_i) dt_la`` (dt_la = :data:`LOOKAHEAD`), Johansson & Helbing's elliptical semi-minor
-    axis is ``b = sqrt((d + |r - y|)^2 - |y|^2) / 2`` (``b = d`` when nobody moves). The effective
-    distance is ``d_e = min(d, b)`` (never weaker than the circular model) with the normal ``n = r / d``
-    if ``d <= b``, else the ellipse normal ``r/d + (r - y)/|r - y|`` normalized. Then
-
-    ``f_ij = A_j exp((c_j - d_e) / B_j) w_ij [n + kappa max(cos phi, 0)^2 sigma_ij t_i]``,
-
-    ``w_ij = lambda + (1 - lambda)(1 + cos phi)/2`` (Helbing's anisotropy), ``cos phi = -n . e_i``, c_j the
-    contact distance (sum of radii), ``t_i = (e_y, -e_x)`` the walker's right-hand side and
-    kappa = :data:`SIDESTEP`. The sidestep acts only on bodies ahead; its side
-    ``sigma_ij = sign(tie - l_ij)``, with ``l_ij = e_i x r = Im(conj(e_i) r)`` the walker's offset to the
-    left of the source and tie = :data:`KEEP_RIGHT_TIE`, keeps the side the walker is already on and
-    passes nearly head-on bodies on the right. It breaks the symmetry a purely radial force gets stuck
-    in (two people head-on, a robot straight ahead); the elliptical distance makes walkers react to
-    approaching bodies early enough to keep clear of them.
-
-    Args:
-        z: (W,) complex walker positions [m].
-        v: (W,) complex walker velocities [m/s].
-        e: (W,) complex desired directions (unit or zero).
-        sources: (Q,) complex source positions [m].
-        source_velocities: (Q,) complex source velocities [m/s].
-        mask: (W, Q) bool: which pairs interact.
-        strength: (Q,) A_j [m/s^2].
-        fall_off: (Q,) B_j [m].
-        contact: (Q,) c_j [m].
-        anisotropy: lambda in [0, 1], the weight of sources straight behind.
-
-    Returns:
-        (W,) complex acceleration [m/s^2].
-    """
-    r = z[:, None] - sources[None, :]
-    y = (source_velocities[None, :] - v[:, None]) * LOOKAHEAD
-    d = np.maximum(np.abs(r), 1e-9)
-    ahead = r - y
-    d_ahead = np.maximum(np.abs(ahead), 1e-9)
-    s = d + d_ahead
-    b = 0.5 * np.sqrt(np.maximum(s * s - (y * y.conj()).real, 0.0))
-    radial = r / d
-    bisector = radial + ahead / d_ahead
-    b_len = np.abs(bisector)
-    n = np.where((b < d) & (b_len > 1e-6), bisector / np.maximum(b_len, 1e-9), radial)
-    e_conj = e.conj()[:, None]
-    cos_phi = -(n * e_conj).real
-    weight = (0.5 * (1.0 + anisotropy)) + (0.5 * (1.0 - anisotropy)) * cos_phi
-    mag = (strength * np.exp((contact - np.minimum(d, b)) / fall_off)) * weight * mask
-    side = np.sign(KEEP_RIGHT_TIE - (r * e_conj).imag)
-    bias = SIDESTEP * (mag * np.maximum(cos_phi, 0.0) ** 2 * side).sum(axis=1)
-    return (mag * n).sum(axis=1) - 1j * bias * e
-
-
-def obstacle_repulsion(
-    normals: np.ndarray, distances: np.ndarray, radius: float, cfg: SocialForceConfig
-) -> np.ndarray:
-    """Exponential repulsion from the closest point of every obstacle box.
-
-    ``f_ib = A_w exp((r - d_ib) / B_w) n_ib`` summed over boxes b (d_ib signed, negative inside).
-
-    Args:
-        normals: (W, B) complex outward unit normals from :meth:`ObstacleField.geometry`.
-        distances: (W, B) signed distances [m].
-        radius: Body radius r [m].
-        cfg: A_w = wall_strength [m/s^2], B_w = wall_range [m].
-
-    Returns:
-        (W,) complex acceleration [m/s^2].
-    """
-    return (cfg.wall_strength * np.exp((radius - distances) / cfg.wall_range) * normals).sum(axis=1)
-
-
-# ------------------------------------------------------------------------------------------- queues
-
-
-@dataclass
-class QueueState:
-    """The changing part of one queue.
-
-    Attributes:
-        members: Indices of the people still waiting, head first.
-        service_point: (2,) where the head stands [m].
-        axis: (2,) unit vector from the head towards the tail.
-        spacing: Distance between consecutive slots [m].
-        service_left: Remaining service time of the head [s] (counts down once it stands at its slot).
-    """
-
-    members: list[int]
-    service_point: np.ndarray
-    axis: np.ndarray
-    spacing: float
-    service_left: float
-
-    def slots(self) -> np.ndarray:
-        """Slot positions (M, 2) of the members: ``service_point + k spacing axis`` [m]."""
-        k = np.arange(len(self.members), dtype=np.float64)
-        return self.service_point[None, :] + (k * self.spacing)[:, None] * self.axis[None, :]
-
-
-Bounds = tuple[float, float, float, float]
-
-
-def ray_exit_distance(point: np.ndarray, direction: np.ndarray, bounds: Bounds) -> float:
-    """Distance t >= 0 along ``point + t direction`` to the edge of the rectangle ``bounds``.
-
-    ``t = min over axes of (edge - p) / d`` with the edge on the side the direction points to
-    (0 when the point is already outside).
-
-    Args:
-        point: (2,) start [m].
-        direction: (2,) unit direction.
-        bounds: (xmin, ymin, xmax, ymax) [m].
-    """
-    lo, hi = np.asarray(bounds[:2], dtype=np.float64), np.asarray(bounds[2:], dtype=np.float64)
-    edge = np.where(direction > 0, hi, lo)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(direction != 0, (edge - point) / direction, np.inf)
-    return float(max(np.min(t), 0.0))
-
-
-def leave_waypoints(head: np.ndarray, axis: np.ndarray, bounds: Bounds) -> np.ndarray:
-    """Waypoints (2, 2) of a leaving queue head: a side step, then a point by the nearest bounds edge.
-
-    Of the two perpendiculars ``+-(-a_y, a_x)`` to the axis a, the one whose ray leaves the bounds first
-    (exit distance t_exit) is taken; the final point is at ``t_far = max(t_exit - LEAVE_MARGIN, 0)``
-    along it and the side step at ``min(LEAVE_SIDESTEP, t_far)``.
-
-    Args:
-        head: (2,) the head's position [m].
-        axis: (2,) the queue axis (unit).
-        bounds: Layout bounds (xmin, ymin, xmax, ymax) [m].
-    """
-    perp = np.array([-axis[1], axis[0]])
-    exits = [ray_exit_distance(head, s * perp, bounds) for s in (1.0, -1.0)]
-    side = 1.0 if exits[0] <= exits[1] else -1.0
-    t_far = max(min(exits) - LEAVE_MARGIN, 0.0)
-    t_side = min(LEAVE_SIDESTEP, t_far)
-    return head[None, :] + np.array([[t_side], [t_far]]) * (side * perp)[None, :]
-
-
-# -------------------------------------------------------------------------------------------- crowd
 
 
 def facing(spec: PersonSpec, layout: Layout) -> float:
@@ -325,7 +63,8 @@ class Crowd:
         time: Time since construction [s].
     """
 
-    def __init__(self, layout: Layout, config: PeopleConfig, rng: np.random.Generator, dt: float) -> None:
+    def __init__(self, layout: Layout, config: PeopleConfig, rng: np.random.Generator, dt: float,
+                 robot_radius: float = DEFAULT_ROBOT_RADIUS) -> None:
         """Set everyone at their start pose and sample the first service time of every queue.
 
         Args:
@@ -333,8 +72,11 @@ class Crowd:
             config: People parameters (radius, sway, service times, social force).
             rng: The episode's generator (service times and sway); nothing else draws randomness.
             dt: Control period [s].
+            robot_radius: The robot's body radius [m] (the scenario's ``robot.radius``): walkers are
+                repelled from its surface.
         """
         self.layout, self.config, self.rng, self.dt = layout, config, rng, float(dt)
+        self.robot_radius = float(robot_radius)
         self.time = 0.0
         people = layout.people
         n = self._n = len(people)
@@ -364,7 +106,7 @@ class Crowd:
         n, sf, r = self._n, self.config.social_force, self.config.radius
         self._strength = np.append(np.full(n, sf.person_strength), sf.robot_strength)
         self._fall_off = np.append(np.full(n, sf.person_range), sf.robot_range)
-        self._contact = np.append(np.full(n, 2.0 * r), r + ROBOT_RADIUS)
+        self._contact = np.append(np.full(n, 2.0 * r), r + self.robot_radius)
         self._source_on = np.ones(n + 1, dtype=bool)
         self._not_self = np.ones((n, n + 1), dtype=bool)
         self._not_self[np.arange(n), np.arange(n)] = False

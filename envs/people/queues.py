@@ -1,0 +1,80 @@
+"""Queue bookkeeping of the crowd: slots, and the way a served head leaves the scene.
+
+World-frame metres, seconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: A leaving queue head first walks this far perpendicular to the queue axis [m].
+LEAVE_SIDESTEP: float = 2.5
+#: A leaving queue head's final point stays this far inside the layout bounds [m].
+LEAVE_MARGIN: float = 0.5
+
+
+@dataclass
+class QueueState:
+    """The changing part of one queue.
+
+    Attributes:
+        members: Indices of the people still waiting, head first.
+        service_point: (2,) where the head stands [m].
+        axis: (2,) unit vector from the head towards the tail.
+        spacing: Distance between consecutive slots [m].
+        service_left: Remaining service time of the head [s] (counts down once it stands at its slot).
+    """
+
+    members: list[int]
+    service_point: np.ndarray
+    axis: np.ndarray
+    spacing: float
+    service_left: float
+
+    def slots(self) -> np.ndarray:
+        """Slot positions (M, 2) of the members: ``service_point + k spacing axis`` [m]."""
+        k = np.arange(len(self.members), dtype=np.float64)
+        return self.service_point[None, :] + (k * self.spacing)[:, None] * self.axis[None, :]
+
+
+Bounds = tuple[float, float, float, float]
+
+
+def ray_exit_distance(point: np.ndarray, direction: np.ndarray, bounds: Bounds) -> float:
+    """Distance t >= 0 along ``point + t direction`` to the edge of the rectangle ``bounds``.
+
+    ``t = min over axes of (edge - p) / d`` with the edge on the side the direction points to
+    (0 when the point is already outside).
+
+    Args:
+        point: (2,) start [m].
+        direction: (2,) unit direction.
+        bounds: (xmin, ymin, xmax, ymax) [m].
+    """
+    lo, hi = np.asarray(bounds[:2], dtype=np.float64), np.asarray(bounds[2:], dtype=np.float64)
+    edge = np.where(direction > 0, hi, lo)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(direction != 0, (edge - point) / direction, np.inf)
+    return float(max(np.min(t), 0.0))
+
+
+def leave_waypoints(head: np.ndarray, axis: np.ndarray, bounds: Bounds) -> np.ndarray:
+    """Waypoints (2, 2) of a leaving queue head: a side step, then a point by the nearest bounds edge.
+
+    Of the two perpendiculars ``+-(-a_y, a_x)`` to the axis a, the one whose ray leaves the bounds first
+    (exit distance t_exit) is taken; the final point is at ``t_far = max(t_exit - LEAVE_MARGIN, 0)``
+    along it and the side step at ``min(LEAVE_SIDESTEP, t_far)``.
+
+    Args:
+        head: (2,) the head's position [m].
+        axis: (2,) the queue axis (unit).
+        bounds: Layout bounds (xmin, ymin, xmax, ymax) [m].
+    """
+    perp = np.array([-axis[1], axis[0]])
+    exits = [ray_exit_distance(head, s * perp, bounds) for s in (1.0, -1.0)]
+    side = 1.0 if exits[0] <= exits[1] else -1.0
+    t_far = max(min(exits) - LEAVE_MARGIN, 0.0)
+    t_side = min(LEAVE_SIDESTEP, t_far)
+    return head[None, :] + np.array([[t_side], [t_far]]) * (side * perp)[None, :]
