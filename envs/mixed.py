@@ -1,11 +1,11 @@
 """``usan/MixedContext-v0``: one scenario per episode, drawn from six single-context envs.
 
-A training env for the RL baselines (DESIGN section 9, "trained on a mixed-context env"): it holds one
-:class:`~usan_gym.envs.social_nav_env.SocialNavEnv` per scenario and, at every reset, draws one of them
-uniformly from its own ``np_random`` (seeded by ``reset(seed=...)``); the drawn env is reset with a seed
-drawn from the same generator, so the same seed gives the same scenario and the same episode. ``step``,
-``render`` and ``close`` go to the drawn env; ``info["scenario"]`` names it. Every inner env must have
-the same observation and action spaces (checked at construction).
+A training env for the RL baselines (docs/architecture.md, "Baselines": trained on a mixed-context
+env): it holds one :class:`~usan_gym.envs.social_nav_env.SocialNavEnv` per scenario and, at every
+reset, draws one of them uniformly from its own ``np_random`` (seeded by ``reset(seed=...)``); the
+drawn env is reset with a seed drawn from the same generator, so the same seed gives the same scenario
+and the same episode. ``step``, ``render`` and ``close`` go to the drawn env; ``info["scenario"]``
+names it. Every inner env must have the same observation and action spaces (checked at construction).
 
 Attributes of the drawn env that this class does not define (``limits``, ``state``, ``layout``,
 ``world``, ``robot_camera``, ...) are read from it, so code written for ``SocialNavEnv.unwrapped`` works.

@@ -1,4 +1,4 @@
-"""Top-down picture of the world for the env's ``rgb_array`` render mode (DESIGN section 4 "Render").
+"""Top-down picture of the world for the env's ``rgb_array`` render mode (docs/architecture.md, "Environments").
 
 :class:`TopDownRenderer` draws a :class:`~usan_gym.envs.layout.Layout` and a
 :class:`~usan_gym.envs.state.WorldState` into a fixed-size RGB image. Everything that never moves

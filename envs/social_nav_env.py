@@ -1,7 +1,8 @@
 """The one Gymnasium environment: a Pioneer 3-DX among people in a scenario's world.
 
 ``gym.make("usan/<Id>-v0")`` builds a :class:`SocialNavEnv` from a scenario YAML (see
-``usan_gym.scenario``). Observation, action, reward and info follow DESIGN section 4:
+``usan_gym.scenario``). Observation, action, reward and info (docs/architecture.md, "Environments"
+and "Data flow"):
 
 * action: ``Box(-1, 1, (2,), float32)`` -> (v, omega) through :class:`usan_gym.types.RobotLimits`
   (values outside [-1, 1] are clipped; NaN or inf raise ``ValueError``);
@@ -141,7 +142,7 @@ class SocialNavEnv(gym.Env):
         return obs, self._info({})
 
     def step(self, action: np.ndarray) -> tuple[dict, float, bool, bool, dict]:
-        """Advance one control period (DESIGN section 4)."""
+        """Advance one control period (docs/architecture.md, "Data flow")."""
         if self.state is None or self.layout is None:
             raise RuntimeError("call reset() before step()")
         self._ensure_open()

@@ -3,8 +3,8 @@
 Both work on numpy ground truth only (the simulator fills the inputs):
 
 * :class:`PeopleTracker` stands in for a laser leg tracker and produces the ``people`` /
-  ``people_mask`` observation (DESIGN section 4): range, field of view, wall occlusion, Gaussian
-  noise, random misses and track ids that survive short gaps.
+  ``people_mask`` observation (docs/architecture.md, "Environments"): range, field of view, wall
+  occlusion, Gaussian noise, random misses and track ids that survive short gaps.
 * :func:`detections_from_segmentation` stands in for the paper's YOLO-v3 and produces the
   ``detections`` / ``detections_mask`` observation from a PyBullet segmentation buffer.
 * the pinhole bearing of a detection's column is :func:`usan_gym.geometry.column_to_bearing`.

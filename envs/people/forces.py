@@ -97,6 +97,7 @@ def driving_acceleration(
     return (speeds * e - v) / tau, e
 
 
+# Long only for its docstring: the model's formulas stand next to the 18 lines that compute them.
 def pair_repulsion(
     z: np.ndarray,
     v: np.ndarray,
