@@ -54,10 +54,13 @@ def assert_same(a: Any, b: Any, where: str = "") -> None:
         assert type(a) is type(b) and a == b, f"{where}: {a!r} != {b!r}"
 
 
-def assert_valid_context(info: dict[str, Any]) -> None:
+def assert_valid_context(env: gym.Env, info: dict[str, Any]) -> None:
+    """The info's contexts are the layout's ground truth at the robot (one region test vs. the Layout's own)."""
+    inner = env.unwrapped
+    xy = inner.state.robot_pose[:2]
     assert info["context"] in CONTEXT_VALUES
-    assert Context(info["context"]).value == info["context"]
-    assert info["visual_context"] in CONTEXT_VALUES
+    assert info["context"] == inner.layout.context_at(xy).value
+    assert info["visual_context"] == inner.layout.visual_context_at(xy).value
 
 
 def drive(env: gym.Env, controller, max_steps: int) -> tuple[dict, dict, int]:
@@ -200,13 +203,13 @@ def check_random_episode(env: gym.Env, seed: int, action_seed: int) -> None:
     obs, info = env.reset(seed=seed)
     assert space.contains(obs), {k: (v.dtype, v.shape) for k, v in obs.items()}
     assert set(obs) == set(OBSERVATION_KEYS)
-    assert_valid_context(info)
+    assert_valid_context(env, info)
     assert "episode_metrics" not in info and "outcome" not in info
     ended_at, terminated, truncated = None, False, False
     for k, action in enumerate(random_actions(action_seed, MAX_STEPS + 1), start=1):
         obs, reward, terminated, truncated, info = env.step(action)
         assert space.contains(obs), f"step {k}: observation outside the space"
-        assert_valid_context(info)
+        assert_valid_context(env, info)
         assert isinstance(reward, float) and math.isfinite(reward)
         assert math.isclose(sum(info["rewards"].values()), reward, rel_tol=1e-12, abs_tol=1e-12)
         assert all(math.isfinite(v) for v in info["rewards"].values())
@@ -363,6 +366,23 @@ def test_scenario_override_changes_time_limit():
         env.close()
 
 
+def test_body_radii_reach_every_consumer_from_the_scenario():
+    """robot.radius and people.radius are defined once: walkers, laser, metrics, renderer and O-space read them."""
+    env = make("usan/JoinGroup-v0", {"robot": {"radius": 0.3}, "people": {"radius": 0.2}}, observe=["goal"],
+               render_mode="rgb_array")
+    try:
+        env.reset(seed=0)
+        inner = env.unwrapped
+        assert inner.crowd.robot_radius == inner.metrics.robot_radius == inner.world.robot_radius == 0.3
+        assert inner.metrics.person_radius == 0.2
+        group = inner.layout.groups[0]
+        assert group.o_space_radius == pytest.approx(group.radius - 0.2)
+        env.render()
+        assert (inner._renderer.robot_radius, inner._renderer.person_radius) == (0.3, 0.2)
+    finally:
+        env.close()
+
+
 @pytest.mark.parametrize("overrides, field", [
     ({"layout": {"width": [3.0, 2.0]}}, "layout.width"),
     ({"sensors": {"camera": {"widht": 16}}}, "sensors.camera.widht"),
@@ -497,7 +517,7 @@ def test_goal_controller_reaches_the_goal_in_an_empty_hallway():
         assert all(isinstance(v, float) and math.isfinite(v) for v in info["episode_metrics"].values())
         assert "min_person_distance" not in info["episode_metrics"]  # nobody there: absent, not inf
         assert info["episode_metrics"]["time_to_goal"] == pytest.approx(steps * 0.1)
-        assert 0.0 < info["episode_metrics"]["spl"] <= 1.0
+        assert info["episode_metrics"]["spl"] > 0.95  # a nearly straight drive: path close to L_ref
         assert info["rewards"]["success"] > 0
         goal = env.unwrapped.layout.waypoints[-1]
         assert np.linalg.norm(env.unwrapped._pose[:2] - goal) <= env.unwrapped.scenario.task.goal_radius

@@ -10,7 +10,6 @@ from gymnasium.utils.env_checker import check_env
 import usan_gym  # noqa: F401 - registers the ids
 from usan_gym.envs.mixed import MIXED_SCENARIOS, MixedContextEnv
 from usan_gym.envs.social_nav_env import SocialNavEnv
-from usan_gym.types import Context
 
 SMALL = {"sensors": {"camera": {"width": 16, "height": 16}, "laser": {"beams": 31}},
          "task": {"max_episode_steps": 30}}
@@ -28,7 +27,8 @@ def test_registered_and_every_context_is_drawn_over_seeds() -> None:
         for seed in range(60):
             _, info = env.reset(seed=seed)
             assert info["scenario"] == env.unwrapped.scenario_name
-            assert Context(info["context"]).value == info["context"]
+            inner = env.unwrapped
+            assert info["context"] == inner.layout.context_at(inner.state.robot_pose[:2]).value
             seen.setdefault(info["scenario"], seed)
         assert set(seen) == set(MIXED_SCENARIOS), seen
         # The drawn scenario is the inner env that runs: its layout task and its step infos match.
