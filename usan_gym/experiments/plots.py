@@ -123,3 +123,81 @@ def plot_timelines(records: Sequence[EpisodeRecord], out: Path) -> list[Path]:
         axes[-1].set_xlabel("time [s]")
         paths.append(_save_figure(fig, out / f"timeline_{r.env_id.split('/')[1]}_{r.agent}_seed{r.seed}.png"))
     return paths
+
+
+def _agent_colors(agents: Sequence[str]) -> dict[str, Any]:
+    """One colour per agent, the same in every panel (tab10 order)."""
+    # lazy: matplotlib costs ~0.3 s to import; only figures need it
+    import matplotlib.pyplot as plt
+
+    cmap = plt.get_cmap("tab10")
+    return {a: cmap(i % 10) for i, a in enumerate(agents)}
+
+
+def _all_agents(report: dict[str, Any]) -> list[str]:
+    return list(dict.fromkeys(a for entry in report["envs"].values() for a in entry["agents"]))
+
+
+def plot_outcome_bars(report: dict[str, Any], path: Path) -> Path:
+    """Per env, stacked bars of success / collision / timeout rates per agent (the study's report.json)."""
+    # lazy: matplotlib costs ~0.3 s to import; only figures need it
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    envs = list(report["envs"])
+    agents = _all_agents(report)
+    cols = min(4, len(envs))
+    rows = int(np.ceil(len(envs) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 2.9 * rows), squeeze=False, sharey=True)
+    colors = {"success": "#4c9a2a", "collision": "#c0392b", "timeout": "#b0b0b0"}
+    for ax, env_id in zip(axes.flat, envs, strict=False):
+        entry = report["envs"][env_id]["agents"]
+        names = [a for a in agents if a in entry]
+        bottom = np.zeros(len(names))
+        for outcome, color in colors.items():
+            heights = np.array([entry[a]["rates"][outcome]["mean"] for a in names])
+            ax.bar(np.arange(len(names)), heights, bottom=bottom, color=color, label=outcome)
+            bottom += heights
+        ax.set_xticks(np.arange(len(names)), names, rotation=60, ha="right", fontsize=7)
+        ax.set_title(env_id.split("/")[-1], fontsize=9)
+        ax.set_ylim(0, 1)
+    for ax in axes.flat[len(envs):]:
+        ax.axis("off")
+    axes.flat[0].set_ylabel("share of episodes")
+    axes.flat[0].legend(fontsize=7, loc="lower left")
+    return _save_figure(fig, path)
+
+
+def plot_violation_bars(report: dict[str, Any], metrics: Sequence[str], path: Path) -> Path:
+    """Per env (rows) and violation metric (columns, where it applies): bars per agent with 95 % intervals."""
+    # lazy: matplotlib costs ~0.3 s to import; only figures need it
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    envs = list(report["envs"])
+    agents = _all_agents(report)
+    colors = _agent_colors(agents)
+    shown = [m for m in metrics if any(m in r["metrics"] for e in report["envs"].values()
+                                       for r in e["agents"].values())]
+    fig, axes = plt.subplots(len(envs), max(1, len(shown)), figsize=(2.6 * max(1, len(shown)), 2.3 * len(envs)),
+                             squeeze=False)
+    for i, env_id in enumerate(envs):
+        entry = report["envs"][env_id]["agents"]
+        for j, metric in enumerate(shown):
+            ax = axes[i, j]
+            names = [a for a in agents if a in entry and metric in entry[a]["metrics"]]
+            if not names:
+                ax.axis("off")
+                continue
+            stats = [entry[a]["metrics"][metric] for a in names]
+            means = np.array([s["mean"] for s in stats])
+            err = np.array([[s["mean"] - s["low"] for s in stats], [s["high"] - s["mean"] for s in stats]])
+            ax.bar(np.arange(len(names)), means, yerr=err, capsize=2, color=[colors[a] for a in names])
+            ax.set_xticks(np.arange(len(names)), names, rotation=60, ha="right", fontsize=6)
+            ax.tick_params(axis="y", labelsize=7)
+            ax.set_title(f"{env_id.split('/')[-1]}: {metric}", fontsize=7)
+    return _save_figure(fig, path)

@@ -1,0 +1,82 @@
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from usan_gym.experiments.report import build_report, missing_jobs, read_episodes, run_study, write_episodes
+from usan_gym.experiments.runner import EpisodeRecord
+
+ENV = "usan/Hallway-v0"
+
+
+def _record(agent: str, seed: int, outcome: str, personal: float) -> EpisodeRecord:
+    return EpisodeRecord(ENV, agent, seed, 10, 1.0 / 3.0, outcome,
+                         {"personal_space_time": personal, "success": float(outcome == "success")}, wall_s=0.1)
+
+
+def test_episodes_csv_round_trips_at_full_precision(tmp_path: Path) -> None:
+    records = [_record("dwa", 0, "success", 0.1 + 0.2), _record("usan", 0, "timeout", math.pi)]
+    records[1].metrics.pop("success")
+    path = write_episodes(records, tmp_path / "episodes.csv")
+    back = read_episodes(path)
+    assert [(r.agent, r.outcome, r.metrics, r.total_reward) for r in back] == \
+           [(r.agent, r.outcome, r.metrics, r.total_reward) for r in records]
+    assert not (tmp_path / "episodes.csv.tmp").exists()
+
+
+def test_a_malformed_episodes_csv_is_named(tmp_path: Path) -> None:
+    path = tmp_path / "episodes.csv"
+    path.write_text("env,agent\nx,y\n")
+    with pytest.raises(ValueError, match="episodes.csv.*missing columns"):
+        read_episodes(path)
+    write_episodes([_record("dwa", 0, "success", 1.0)], path)
+    path.write_text(path.read_text().replace(",0,success,10,", ",zero,success,10,"))
+    with pytest.raises(ValueError, match="line 2: malformed"):
+        read_episodes(path)
+
+
+def test_missing_jobs_skips_what_is_done() -> None:
+    done = [_record("dwa", 1, "success", 0.0)]
+    jobs = missing_jobs([ENV], ["dwa", "usan"], [0, 1], done)
+    assert [(j.agent, j.seed) for j in jobs] == [("dwa", 0), ("usan", 0), ("usan", 1)]
+
+
+def test_report_pairs_the_reference_with_each_agent_on_shared_seeds() -> None:
+    usan = [_record("usan", s, "success", 0.0) for s in range(12)]
+    dwa = [_record("dwa", s, "success" if s % 2 else "collision_human", 1.0 + s) for s in range(12)]
+    report = build_report(usan + dwa, {"reference": "usan", "seed": 0, "episodes": 12, "agents": ["usan", "dwa"]})
+    entry = report["envs"][ENV]
+    assert entry["agents"]["usan"]["rates"]["success"]["mean"] == 1.0
+    assert entry["agents"]["dwa"]["rates"]["collision"]["mean"] == 0.5
+    assert 0.0 < entry["agents"]["dwa"]["rates"]["collision"]["low"] < 0.5
+    paired = entry["paired"]["dwa"]
+    assert paired["personal_space_time"]["mean_difference"] == pytest.approx(-6.5)
+    assert paired["personal_space_time"]["p_value"] < 0.01 and paired["personal_space_time"]["pairs"] == 12
+    assert paired["success"]["mean_difference"] == pytest.approx(0.5)
+
+
+@pytest.mark.slow
+def test_study_runs_resumes_and_reports(tmp_path: Path) -> None:
+    out = tmp_path / "study"
+    first = run_study([ENV], ["dwa", "random"], 2, 40, out, workers=1, show_progress=False, reference="dwa")
+    assert first.ran == 4 and len(first.records) == 4
+    again = run_study([ENV], ["dwa", "random"], 2, 40, out, workers=1, show_progress=False, reference="dwa")
+    assert again.ran == 0 and again.report == first.report
+    more = run_study([ENV], ["dwa", "random"], 3, 40, out, workers=1, show_progress=False, reference="dwa")
+    assert more.ran == 2 and more.report["envs"][ENV]["agents"]["dwa"]["episodes"] == 3
+    md = (out / "report.md").read_text()
+    assert "| dwa | 3 |" in md and "Paired with `dwa`" in md and "| random |" in md
+    assert json.loads((out / "report.json").read_text())["config"]["episodes"] == 3
+    for png in ("outcomes.png", "violations.png"):
+        assert (out / png).stat().st_size > 5000
+
+
+def test_report_cli_refuses_an_unknown_agent(tmp_path: Path) -> None:
+    proc = subprocess.run([sys.executable, "-m", "usan_gym.cli", "report", "--agents", "nobody", "--out",
+                           str(tmp_path)], capture_output=True, text=True)
+    assert proc.returncode == 2 and "unknown agent" in proc.stderr

@@ -1,0 +1,40 @@
+"""``usan-gym report``: run (or resume) the study and print where its report went."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from usan_gym.cli.common import env_ids
+from usan_gym.experiments.report import REFERENCE_AGENT, run_study
+from usan_gym.experiments.runner import AGENT_FACTORIES, DEFAULT_AGENTS
+from usan_gym.registration import SCENARIOS
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """Run the missing episodes of the study, then write report.md, report.json and the plots."""
+    agents = [a.strip() for a in (args.agents or ",".join(DEFAULT_AGENTS)).split(",") if a.strip()]
+    unknown = [a for a in agents if a not in AGENT_FACTORIES]
+    if unknown:
+        raise ValueError(f"unknown agent(s) {unknown}; available: {sorted(AGENT_FACTORIES)}")
+    ids = list(SCENARIOS) if args.envs in (None, "", "all") else env_ids(args.envs)
+    result = run_study(ids, agents, args.episodes, args.seed, Path(args.out), workers=args.workers,
+                       backend=args.backend, show_progress=True, reference=args.reference)
+    print(f"ran {result.ran} episodes ({len(result.records)} in the study)")
+    for path in result.files:
+        print(f"wrote {path}")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``usan-gym report``."""
+    rep = subparsers.add_parser("report", help="the study: intervals and paired tests per env and agent (resumable)")
+    rep.add_argument("--agents", default=None, help="comma separated (default: as evaluate)")
+    rep.add_argument("--envs", default="all", help="env ids, comma separated, or 'all' (the seven context envs)")
+    rep.add_argument("--episodes", type=int, default=50, help="episodes per env and agent (50 for the study)")
+    rep.add_argument("--seed", type=int, default=1000, help="first episode seed (seeds seed..seed+episodes-1)")
+    rep.add_argument("--out", default="runs/report", help="output folder; an episodes.csv there is resumed")
+    rep.add_argument("--workers", type=int, default=2, help="worker processes (local) or CPUs (ray)")
+    rep.add_argument("--backend", choices=["local", "ray"], default="local")
+    rep.add_argument("--reference", default=REFERENCE_AGENT, help="agent the others are compared with, paired")
+    rep.set_defaults(func=cmd_report)

@@ -1,0 +1,295 @@
+"""``usan-gym report``: the study. Agents x envs x seeded episodes -> report.md with intervals and paired tests.
+
+Every agent meets the same seeds, so USAN is compared with each other agent episode by episode
+(Wilcoxon signed-rank on the paired per-episode values). Rates carry 95 % Wilson intervals and metric
+means 95 % bootstrap intervals (:mod:`usan_gym.experiments.stats`). The run is resumable: finished
+episodes are kept in ``episodes.csv`` (rewritten atomically after every chunk of jobs, full float
+precision), and a rerun with the same output folder runs only the missing (env, agent, seed) jobs, so
+an interrupted study loses at most one chunk. The report is computed from the CSV's rows, so a resumed
+study and an uninterrupted one give the same report.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from usan_gym.experiments.jobs import Job, run_local
+from usan_gym.experiments.plots import plot_outcome_bars, plot_violation_bars
+from usan_gym.experiments.ray_backend import run_ray
+from usan_gym.experiments.runner import EpisodeRecord
+from usan_gym.experiments.stats import Interval, bootstrap_mean_interval, paired_wilcoxon, wilson_interval
+
+#: The episode outcomes whose rates the report gives.
+RATE_OUTCOMES: tuple[str, ...] = ("success", "collision", "timeout")
+
+#: Metrics the report shows per env when they apply, with their table labels (lower is better unless noted).
+REPORT_METRICS: tuple[tuple[str, str], ...] = (
+    ("time_to_goal", "time [s]"),
+    ("path_length", "path [m]"),
+    ("min_person_distance", "min dist [m]"),
+    ("intimate_space_time", "intimate [s]"),
+    ("personal_space_time", "personal [s]"),
+    ("right_side_ratio", "right side"),
+    ("activity_zone_time", "activity [s]"),
+    ("o_space_intrusion_time", "O-space [s]"),
+    ("join_slot_error", "slot err [m]"),
+    ("queue_cut", "queue cut"),
+    ("queue_join_error", "queue err [m]"),
+)
+
+#: The social violation metrics drawn as bars with intervals.
+VIOLATION_METRICS: tuple[str, ...] = ("intimate_space_time", "personal_space_time", "activity_zone_time",
+                                      "o_space_intrusion_time", "queue_cut")
+
+#: The agent the paired comparisons are made against.
+REFERENCE_AGENT = "usan"
+
+#: Seed of the bootstrap's generator (the report is a pure function of the episodes).
+BOOTSTRAP_SEED = 0
+
+CSV_FIXED = ("env", "agent", "seed", "outcome", "steps", "total_reward")
+
+
+@dataclass
+class StudyResult:
+    """What a study run produced."""
+
+    records: list[EpisodeRecord]
+    report: dict[str, Any]
+    files: list[Path] = field(default_factory=list)
+    ran: int = 0
+
+
+# ---------------------------------------------------------------------------------------- episodes.csv
+
+
+def _number(text: str) -> float:
+    return float(text) if text != "" else math.nan
+
+
+def read_episodes(path: Path) -> list[EpisodeRecord]:
+    """Records of an ``episodes.csv`` (the evaluation's or the report's format); [] when the file is absent.
+
+    Raises:
+        ValueError: Naming the file when its header lacks a required column or a row is malformed.
+    """
+    if not path.is_file():
+        return []
+    with path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        header = reader.fieldnames or []
+        missing = [c for c in (*CSV_FIXED, "wall_s") if c not in header]
+        if missing:
+            raise ValueError(f"{path}: not an episodes.csv (missing columns {missing})")
+        names = [c for c in header if c not in (*CSV_FIXED, "wall_s")]
+        records = []
+        for line, row in enumerate(reader, start=2):
+            try:
+                metrics = {n: float(row[n]) for n in names if row[n] != ""}
+                records.append(EpisodeRecord(row["env"], row["agent"], int(row["seed"]), int(row["steps"]),
+                                             float(row["total_reward"]), row["outcome"], metrics,
+                                             wall_s=_number(row["wall_s"])))
+            except (TypeError, ValueError) as err:
+                raise ValueError(f"{path}: line {line}: malformed row ({err})") from None
+    return records
+
+
+def write_episodes(records: Sequence[EpisodeRecord], path: Path) -> Path:
+    """Write ``episodes.csv`` atomically (temp file + rename) with every float at full precision."""
+    names = sorted({k for r in records for k in r.metrics})
+    tmp = path.with_suffix(".csv.tmp")
+    with tmp.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow([*CSV_FIXED, *names, "wall_s"])
+        for r in records:
+            writer.writerow([r.env_id, r.agent, r.seed, r.outcome, r.steps, repr(float(r.total_reward)),
+                             *[repr(float(r.metrics[n])) if n in r.metrics else "" for n in names],
+                             repr(float(r.wall_s))])
+    os.replace(tmp, path)
+    return path
+
+
+# ---------------------------------------------------------------------------------------- running
+
+
+def missing_jobs(env_ids: Sequence[str], agents: Sequence[str], seeds: Sequence[int],
+                 done: Iterable[EpisodeRecord]) -> list[Job]:
+    """The (env, agent, seed) jobs of the study that ``done`` does not hold yet, in a fixed order."""
+    have = {(r.env_id, r.agent, r.seed) for r in done}
+    return [Job(e, a, s) for e in env_ids for a in agents for s in seeds if (e, a, s) not in have]
+
+
+def _runner(backend: str) -> Callable[[Sequence[Job], int], list[EpisodeRecord]]:
+    if backend == "local":
+        return lambda jobs, workers: run_local(jobs, workers)
+    if backend == "ray":
+        return lambda jobs, workers: run_ray(jobs, workers)
+    raise ValueError(f"unknown backend {backend!r} (local, ray)")
+
+
+def run_study(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed: int, out: Path,
+              workers: int = 2, backend: str = "local", show_progress: bool = True,
+              reference: str = REFERENCE_AGENT) -> StudyResult:
+    """Run (or resume) the study and write ``episodes.csv``, ``report.json``, ``report.md`` and plots into ``out``.
+
+    Args:
+        env_ids: Env ids.
+        agents: Agent names (``usan_gym.experiments.runner.AGENT_FACTORIES``); the paired comparisons use
+            ``usan`` as the reference when it is among them.
+        episodes: Episodes per (env, agent); seeds ``seed .. seed + episodes - 1``.
+        seed: First episode seed.
+        out: Output folder (created; an ``episodes.csv`` already there is resumed).
+        workers: Worker processes (local) or CPUs (Ray).
+        backend: "local" or "ray".
+        show_progress: tqdm progress bar over the episodes still to run.
+        reference: The agent every other agent is compared with, episode by episode.
+    """
+    if episodes < 1:
+        raise ValueError(f"episodes must be at least 1, got {episodes}")
+    run = _runner(backend)
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path = out / "episodes.csv"
+    seeds = list(range(seed, seed + episodes))
+    records = read_episodes(csv_path)
+    todo = missing_jobs(env_ids, agents, seeds, records)
+    chunk = max(4, 4 * workers)
+    with tqdm(total=len(todo), desc="study episodes", unit="ep", disable=not show_progress) as bar:
+        for start in range(0, len(todo), chunk):
+            batch = todo[start:start + chunk]
+            records += run(batch, workers)
+            write_episodes(records, csv_path)
+            bar.update(len(batch))
+    wanted = {(e, a, s) for e in env_ids for a in agents for s in seeds}
+    used = [r for r in read_episodes(csv_path) if (r.env_id, r.agent, r.seed) in wanted]
+    config = {"envs": list(env_ids), "agents": list(agents), "episodes": episodes, "seed": seed, "backend": backend,
+              "reference": reference}
+    report = build_report(used, config)
+    files = [csv_path, *write_report(report, out)]
+    return StudyResult(used, report, files, ran=len(todo))
+
+
+# ---------------------------------------------------------------------------------------- statistics
+
+
+def _interval_json(iv: Interval) -> dict[str, float]:
+    return {"mean": iv.estimate, "low": iv.low, "high": iv.high}
+
+
+def _outcome_counts(group: Sequence[EpisodeRecord]) -> dict[str, int]:
+    return {"success": sum(r.outcome == "success" for r in group),
+            "collision": sum(r.outcome.startswith("collision") for r in group),
+            "timeout": sum(r.outcome == "timeout" for r in group)}
+
+
+def _row(group: Sequence[EpisodeRecord], rng: np.random.Generator) -> dict[str, Any]:
+    """Rates with Wilson intervals and metric means with bootstrap intervals for one (env, agent)."""
+    n = len(group)
+    counts = _outcome_counts(group)
+    rates = {k: _interval_json(wilson_interval(counts[k], n)) for k in RATE_OUTCOMES}
+    metrics = {}
+    for name in sorted({k for r in group for k in r.metrics}):
+        values = [r.metrics[name] for r in group if name in r.metrics and math.isfinite(r.metrics[name])]
+        if values:
+            metrics[name] = {**_interval_json(bootstrap_mean_interval(values, rng)), "n": len(values)}
+    return {"episodes": n, "rates": rates, "metrics": metrics}
+
+
+def _paired(reference: Sequence[EpisodeRecord], other: Sequence[EpisodeRecord]) -> dict[str, Any]:
+    """Per metric: reference - other on the seeds both ran (metric present in both), Wilcoxon p."""
+    ref = {r.seed: r for r in reference}
+    oth = {r.seed: r for r in other}
+    seeds = sorted(set(ref) & set(oth))
+    result: dict[str, Any] = {}
+    success = paired_wilcoxon([ref[s].outcome == "success" for s in seeds],
+                              [oth[s].outcome == "success" for s in seeds])
+    result["success"] = {"mean_difference": success.mean_difference, "pairs": success.pairs,
+                         "p_value": success.p_value}
+    for name, _ in REPORT_METRICS:
+        both = [s for s in seeds if name in ref[s].metrics and name in oth[s].metrics]
+        if both:
+            c = paired_wilcoxon([ref[s].metrics[name] for s in both], [oth[s].metrics[name] for s in both])
+            result[name] = {"mean_difference": c.mean_difference, "pairs": c.pairs, "p_value": c.p_value}
+    return result
+
+
+def build_report(records: Sequence[EpisodeRecord], config: dict[str, Any]) -> dict[str, Any]:
+    """``report.json``: per env and agent the intervals, and the paired comparisons with the reference agent."""
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+    envs: dict[str, Any] = {}
+    for env_id in dict.fromkeys(r.env_id for r in records):
+        in_env = [r for r in records if r.env_id == env_id]
+        agents = list(dict.fromkeys(r.agent for r in in_env))
+        groups = {a: sorted((r for r in in_env if r.agent == a), key=lambda r: r.seed) for a in agents}
+        entry: dict[str, Any] = {"agents": {a: _row(g, rng) for a, g in groups.items()}}
+        reference = config.get("reference", REFERENCE_AGENT)
+        if reference in groups:
+            entry["paired"] = {a: _paired(groups[reference], g) for a, g in groups.items() if a != reference}
+        envs[env_id] = entry
+    return {"config": config, "envs": envs}
+
+
+# ---------------------------------------------------------------------------------------- writing
+
+
+def _fmt(entry: dict[str, float] | None) -> str:
+    if entry is None:
+        return "-"
+    return f"{entry['mean']:.2f} [{entry['low']:.2f}, {entry['high']:.2f}]"
+
+
+def _p_text(p: float) -> str:
+    return "<0.001" if p < 1e-3 else f"{p:.3f}"
+
+
+def _env_section(env_id: str, entry: dict[str, Any], reference: str) -> list[str]:
+    rows = entry["agents"]
+    cols = [(k, lb) for k, lb in REPORT_METRICS if any(k in r["metrics"] for r in rows.values())]
+    lines = [f"### {env_id}", "", "| agent | n | success | collision | timeout | "
+             + " | ".join(lb for _, lb in cols) + " |", "|" + "---|" * (5 + len(cols))]
+    for agent, r in rows.items():
+        rates = " | ".join(_fmt(r["rates"][k]) for k in RATE_OUTCOMES)
+        cells = " | ".join(_fmt(r["metrics"].get(k)) for k, _ in cols)
+        lines.append(f"| {agent} | {r['episodes']} | {rates} | {cells} |")
+    paired = entry.get("paired")
+    if paired:
+        names = [("success", "success"), *cols]
+        lines += ["", f"Paired with `{reference}` (same seeds): mean of {reference} - agent, Wilcoxon p.", "",
+                  "| agent | " + " | ".join(lb for _, lb in names) + " |", "|" + "---|" * (1 + len(names))]
+        for agent, comp in paired.items():
+            cells = " | ".join(f"{comp[k]['mean_difference']:+.2f} (p {_p_text(comp[k]['p_value'])})"
+                               if k in comp else "-" for k, _ in names)
+            lines.append(f"| {agent} | {cells} |")
+    return [*lines, ""]
+
+
+def report_markdown(report: dict[str, Any]) -> str:
+    """``report.md``: the configuration, then one section per env (intervals, paired comparisons)."""
+    cfg = report["config"]
+    seeds = f"{cfg['seed']}-{cfg['seed'] + cfg['episodes'] - 1}"
+    lines = ["# Study report", "",
+             f"{cfg['episodes']} episodes per (env, agent), seeds {seeds}; agents {', '.join(cfg['agents'])}.",
+             "Rates: 95 % Wilson intervals. Metrics: mean [95 % bootstrap interval] over the episodes where they "
+             "apply.", ""]
+    for env_id, entry in report["envs"].items():
+        lines += _env_section(env_id, entry, cfg.get("reference", REFERENCE_AGENT))
+    return "\n".join(lines)
+
+
+def write_report(report: dict[str, Any], out: Path) -> list[Path]:
+    """Write ``report.json``, ``report.md`` and the result plots; return their paths."""
+    (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+    (out / "report.md").write_text(report_markdown(report) + "\n")
+    files = [out / "report.json", out / "report.md"]
+    files.append(plot_outcome_bars(report, out / "outcomes.png"))
+    files.append(plot_violation_bars(report, VIOLATION_METRICS, out / "violations.png"))
+    return files
