@@ -1,21 +1,22 @@
-"""Stable-Baselines3 baselines (DESIGN section 9): features extractor, hyperparameters, shipped policies.
+"""Stable-Baselines3 baselines: the policy network, the shipped policy format, the agent.
+
+See docs/architecture.md, "Baselines".
 
 * :class:`UsanFeaturesExtractor` turns the ``Dict`` observation into one feature vector: a small CNN for
   ``image``, a 1D convolution for ``scan``, masked mean / max pooling of per-row features for ``people``
   (with ``people_mask``) and ``detections`` (with ``detections_mask``), and the ``goal`` and ``velocity``.
-* :func:`load_hyperparameters` reads ``configs/baselines/<algo>.yaml`` (rl-zoo style: one entry per env
-  id over a ``default`` entry), strictly: an unknown key raises ``ValueError`` naming the field and file.
 * Shipped policies hold no pickle: ``policy.state_dict()`` saved with ``torch.save`` (read back with
   ``weights_only=True``) beside a JSON file that rebuilds the policy (algo, policy kwargs, spaces,
   observation keys) and records how it was trained; VecNormalize statistics, where used, are an NPZ.
-* :class:`Sb3Agent` acts from observations with the SB3 ``predict`` signature.
+* :class:`Sb3Agent` acts from observations with the SB3 ``predict`` signature (an
+  :class:`usan_gym.agent.Agent`).
 
+Training (and the hyperparameter files ``configs/baselines/*.yaml``) is :mod:`usan_gym.training.sb3`'s.
 This module never imports the simulator (``usan_gym.envs``) or pybullet.
 """
 
 from __future__ import annotations
 
-import inspect
 import json
 import math
 from collections.abc import Mapping, Sequence
@@ -25,10 +26,13 @@ from typing import Any
 
 import numpy as np
 import torch as th
-import yaml
 from gymnasium import spaces
+from stable_baselines3.common.policies import MultiInputActorCriticPolicy
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from stable_baselines3.sac.policies import MultiInputPolicy as SacMultiInputPolicy
 from torch import nn
+
+from usan_gym.agent import BaseAgent
 
 #: Format version of the shipped policy JSON.
 FORMAT_VERSION = 1
@@ -42,29 +46,8 @@ NO_IMAGE_KEYS: tuple[str, ...] = ("scan", "people", "people_mask", "goal", "velo
 #: Activation names allowed in ``policy_kwargs.activation_fn``.
 ACTIVATIONS: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}
 
-#: Keys of ``policy_kwargs.features_extractor_kwargs`` (see :class:`UsanFeaturesExtractor`).
-EXTRACTOR_KEYS: tuple[str, ...] = ("features_dim", "row_dim", "scan_channels", "image_channels")
-
-#: ``policy_kwargs`` keys per algorithm (JSON-friendly subset of the SB3 policy arguments).
-POLICY_KEYS: dict[str, tuple[str, ...]] = {
-    "ppo": ("net_arch", "activation_fn", "ortho_init", "log_std_init", "share_features_extractor",
-            "features_extractor_kwargs"),
-    "sac": ("net_arch", "activation_fn", "log_std_init", "n_critics", "share_features_extractor",
-            "features_extractor_kwargs"),
-}
-
-#: Keys of a config entry that are ours (not arguments of the SB3 algorithm).
-TRAIN_KEYS: tuple[str, ...] = (
-    "policy", "n_timesteps", "n_envs", "observe", "scenario_overrides", "normalize", "norm_obs_keys",
-    "norm_reward", "clip_obs", "eval_freq", "eval_episodes", "checkpoint_freq", "final_eval_episodes",
-)
-
-#: SB3 constructor arguments set by the train command, never by the config.
-_RESERVED = ("self", "policy", "env", "tensorboard_log", "verbose", "seed", "device", "_init_setup_model",
-             "policy_kwargs")
-
-#: Algorithm arguments that may be strings (SAC's ``ent_coef: auto``, ``target_entropy: auto``).
-_STRING_KEYS = ("ent_coef", "target_entropy")
+#: The SB3 ``MultiInputPolicy`` class of each algorithm.
+POLICY_CLASSES: dict[str, type] = {"ppo": MultiInputActorCriticPolicy, "sac": SacMultiInputPolicy}
 
 #: Models folder of the package (shipped policies).
 MODELS_PACKAGE = "usan_gym.agents.models"
@@ -200,122 +183,7 @@ class UsanFeaturesExtractor(BaseFeaturesExtractor):
         return self.head(th.cat(parts, dim=1))
 
 
-# ---------------------------------------------------------------------------------------- config
-
-
-def algo_class(algo: str) -> type:
-    """The SB3 algorithm class of ``algo`` (``ppo`` or ``sac``)."""
-    # lazy: stable_baselines3 pulls in torch; only RL code needs it
-    from stable_baselines3 import PPO, SAC
-
-    if algo not in ALGOS:
-        raise ValueError(f"unknown algo {algo!r}; available: {list(ALGOS)}")
-    return {"ppo": PPO, "sac": SAC}[algo]
-
-
-def algo_arguments(algo: str) -> tuple[str, ...]:
-    """Constructor arguments of the SB3 algorithm that a config may set."""
-    names = inspect.signature(algo_class(algo).__init__).parameters
-    return tuple(n for n in names if n not in _RESERVED)
-
-
-def _fail(source: str, field: str, message: str) -> ValueError:
-    return ValueError(f"{source}: {field}: {message}")
-
-
-def _check_entry(algo: str, entry: Any, source: str, where: str) -> dict[str, Any]:
-    """Validate one config entry; returns a copy with numbers normalized (``1e5`` -> 100000)."""
-    if not isinstance(entry, Mapping):
-        raise _fail(source, where, f"must be a mapping, got {type(entry).__name__}")
-    allowed = set(TRAIN_KEYS) | set(algo_arguments(algo)) | {"policy_kwargs"}
-    out: dict[str, Any] = {}
-    for key, value in entry.items():
-        field = f"{where}.{key}"
-        if key not in allowed:
-            raise _fail(source, field, f"unknown key (allowed: {sorted(allowed)})")
-        if key in ("n_timesteps", "n_envs", "eval_freq", "eval_episodes", "checkpoint_freq", "final_eval_episodes"):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or value != int(value) or value < 0:
-                raise _fail(source, field, f"must be a non-negative integer, got {value!r}")
-            value = int(value)
-            if key in ("n_timesteps", "n_envs") and value < 1:
-                raise _fail(source, field, f"must be at least 1, got {value}")
-        elif key == "policy":
-            if value != "MultiInputPolicy":
-                raise _fail(source, field, f"only 'MultiInputPolicy' is supported, got {value!r}")
-        elif key in ("observe", "norm_obs_keys"):
-            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-                raise _fail(source, field, f"must be a list of observation keys, got {value!r}")
-        elif key in ("normalize", "norm_reward"):
-            if not isinstance(value, bool):
-                raise _fail(source, field, f"must be true or false, got {value!r}")
-        elif key == "scenario_overrides":
-            if not isinstance(value, Mapping):
-                raise _fail(source, field, f"must be a mapping, got {value!r}")
-        elif key == "policy_kwargs":
-            value = _check_policy_kwargs(algo, value, source, field)
-        elif isinstance(value, str) and key not in _STRING_KEYS:
-            raise _fail(source, field, f"must be a number (schedules are not supported), got {value!r}")
-        out[key] = value
-    return out
-
-
-def _check_policy_kwargs(algo: str, value: Any, source: str, where: str) -> dict[str, Any]:
-    if not isinstance(value, Mapping):
-        raise _fail(source, where, f"must be a mapping, got {value!r}")
-    for key, v in value.items():
-        field = f"{where}.{key}"
-        if key not in POLICY_KEYS[algo]:
-            raise _fail(source, field, f"unknown key (allowed: {list(POLICY_KEYS[algo])})")
-        if key == "activation_fn" and v not in ACTIVATIONS:
-            raise _fail(source, field, f"must be one of {list(ACTIVATIONS)}, got {v!r}")
-        if key == "features_extractor_kwargs":
-            if not isinstance(v, Mapping):
-                raise _fail(source, field, f"must be a mapping, got {v!r}")
-            for k, n in v.items():
-                if k not in EXTRACTOR_KEYS:
-                    raise _fail(source, f"{field}.{k}", f"unknown key (allowed: {list(EXTRACTOR_KEYS)})")
-                if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-                    raise _fail(source, f"{field}.{k}", f"must be a positive integer, got {n!r}")
-        if key == "net_arch":
-            flat = [x for part in (v.values() if isinstance(v, Mapping) else [v]) for x in part] \
-                if isinstance(v, (list, Mapping)) else None
-            if flat is None or not all(isinstance(x, int) and not isinstance(x, bool) and x > 0 for x in flat):
-                raise _fail(source, field, f"must be a list of positive integers or a mapping of them, got {v!r}")
-    return dict(value)
-
-
-def load_hyperparameters(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
-    """The hyperparameters of ``algo`` for ``env_id``: the env's entry merged over ``default``.
-
-    Args:
-        algo: "ppo" or "sac".
-        env_id: The env id (an entry of that name is optional).
-        path: A YAML file (default: the shipped ``configs/baselines/<algo>.yaml``).
-
-    Raises:
-        ValueError: Unknown algo, unreadable YAML, or an unknown / badly typed key (message names the
-            field and the file).
-    """
-    algo_class(algo)
-    if path is None:
-        resource = resources.files("usan_gym.configs.baselines") / f"{algo}.yaml"
-        source, text = f"configs/baselines/{algo}.yaml", resource.read_text()
-    else:
-        source, text = str(path), Path(path).read_text()
-    try:
-        data = yaml.safe_load(text) or {}
-    except yaml.YAMLError as err:
-        raise ValueError(f"{source}: not valid YAML: {err}") from err
-    if not isinstance(data, Mapping):
-        raise ValueError(f"{source}: must be a mapping of env id (or 'default') to hyperparameters")
-    entries = {str(k): _check_entry(algo, v, source, str(k)) for k, v in data.items()}
-    merged = dict(entries.get("default", {}))
-    for key, value in entries.get(env_id, {}).items():
-        if key == "policy_kwargs" and isinstance(merged.get(key), dict):
-            merged[key] = {**merged[key], **value}
-        else:
-            merged[key] = value
-    return merged
+# ---------------------------------------------------------------------------------------- policy kwargs
 
 
 def policy_kwargs_for_sb3(policy_kwargs: Mapping[str, Any]) -> dict[str, Any]:
@@ -342,6 +210,12 @@ def _bound(value: np.ndarray) -> float | str | list:
     return [_number(float(v)) for v in flat]
 
 
+def _bound_array(bound: float | str | list, shape: tuple[int, ...]) -> np.ndarray:
+    """A bound of :func:`_bound` (a number, "inf", or one per element) as an array of ``shape``."""
+    values = np.array(bound, dtype=np.float64)
+    return np.broadcast_to(values.reshape(shape) if values.ndim else values, shape)
+
+
 def space_to_json(space: spaces.Space) -> dict[str, Any]:
     """A ``Box`` or ``Dict`` of boxes as JSON (bounds as numbers, "inf" / "-inf")."""
     if isinstance(space, spaces.Dict):
@@ -358,16 +232,8 @@ def space_from_json(data: Any) -> spaces.Space:
         if data["type"] == "Dict":
             return spaces.Dict({k: space_from_json(v) for k, v in data["spaces"].items()})
         if data["type"] == "Box":
-            shape = tuple(int(n) for n in data["shape"])
-            dtype = np.dtype(data["dtype"])
-
-            def bound(b: Any) -> np.ndarray:
-                return np.asarray(np.array(b, dtype=np.float64).reshape(-1) if isinstance(b, list)
-                                  else float(b), dtype=np.float64)
-
-            low, high = bound(data["low"]), bound(data["high"])
-            low = np.broadcast_to(low.reshape(shape) if low.ndim else low, shape)
-            high = np.broadcast_to(high.reshape(shape) if high.ndim else high, shape)
+            shape, dtype = tuple(int(n) for n in data["shape"]), np.dtype(data["dtype"])
+            low, high = (_bound_array(data[k], shape) for k in ("low", "high"))
             return spaces.Box(low.astype(dtype), high.astype(dtype), shape, dtype)
     except (KeyError, TypeError, ValueError) as err:
         raise ValueError(f"malformed space entry {data!r}: {err}") from err
@@ -380,15 +246,10 @@ def space_from_json(data: Any) -> spaces.Space:
 def build_policy(algo: str, observation_space: spaces.Space, action_space: spaces.Space,
                  policy_kwargs: Mapping[str, Any]) -> Any:
     """A fresh SB3 ``MultiInputPolicy`` of ``algo`` (weights to be loaded), on the CPU."""
-    if algo == "ppo":
-        # lazy: stable_baselines3 pulls in torch; only RL code needs it
-        from stable_baselines3.common.policies import MultiInputActorCriticPolicy as policy_class
-    elif algo == "sac":
-        # lazy: stable_baselines3 pulls in torch; only RL code needs it
-        from stable_baselines3.sac.policies import MultiInputPolicy as policy_class
-    else:
+    if algo not in POLICY_CLASSES:
         raise ValueError(f"unknown algo {algo!r}; available: {list(ALGOS)}")
-    return policy_class(observation_space, action_space, lambda _: 0.0, **policy_kwargs_for_sb3(policy_kwargs))
+    return POLICY_CLASSES[algo](observation_space, action_space, lambda _: 0.0,
+                                **policy_kwargs_for_sb3(policy_kwargs))
 
 
 def save_vecnormalize_npz(vecnormalize: Any, path: Path) -> Path:
@@ -410,8 +271,8 @@ def save_vecnormalize_npz(vecnormalize: Any, path: Path) -> Path:
     return path
 
 
-def load_vecnormalize_npz(path: Path, vecnormalize: Any | None = None) -> dict[str, np.ndarray]:
-    """Read :func:`save_vecnormalize_npz` (no pickle); optionally restore the stats into ``vecnormalize``."""
+def load_vecnormalize_npz(path: Path) -> dict[str, np.ndarray]:
+    """Read :func:`save_vecnormalize_npz` (no pickle): the arrays by name, checked complete."""
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
@@ -423,13 +284,6 @@ def load_vecnormalize_npz(path: Path, vecnormalize: Any | None = None) -> dict[s
         if f"obs_{k}_{s}" not in arrays]
     if missing:
         raise ValueError(f"{path}: VecNormalize NPZ lacks {missing}")
-    if vecnormalize is not None:
-        vecnormalize.ret_rms.mean, vecnormalize.ret_rms.var = arrays["ret_mean"], arrays["ret_var"]
-        vecnormalize.ret_rms.count = float(arrays["ret_count"])
-        for key in [str(k) for k in arrays["obs_keys"]]:
-            rms = vecnormalize.obs_rms[key]
-            rms.mean, rms.var = arrays[f"obs_{key}_mean"], arrays[f"obs_{key}_var"]
-            rms.count = float(arrays[f"obs_{key}_count"])
     return arrays
 
 
@@ -511,7 +365,7 @@ def model_name(algo: str, env_id: str) -> str:
 MIXED_ENV_ID = "usan/MixedContext-v0"
 
 
-class Sb3Agent:
+class Sb3Agent(BaseAgent):
     """A trained SB3 policy acting on usan-gym observations (SB3 ``predict`` signature).
 
     Args:

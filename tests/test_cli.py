@@ -1,12 +1,41 @@
+"""The ``usan-gym`` command line: run, train (in this process and as a fresh process), bench."""
+
 from __future__ import annotations
 
 import json
+import os
+import shlex
+import subprocess
+import sys
 from pathlib import Path
 
 import imageio.v3 as iio
 import pytest
 
 from usan_gym.cli import main
+from usan_gym.training.sb3 import TrainConfig
+
+#: A PPO run of a few hundred steps: one in-process env, short episodes, a 31-beam laser.
+TINY_PPO = """default:
+  n_timesteps: 256
+  n_envs: 1
+  n_steps: 64
+  batch_size: 32
+  n_epochs: 1
+  eval_freq: 0
+  checkpoint_freq: 0
+  final_eval_episodes: 1
+  policy_kwargs: {features_extractor_kwargs: {features_dim: 16, row_dim: 8}}
+  scenario_overrides: {task: {max_episode_steps: 40}, sensors: {laser: {beams: 31}}}
+"""
+
+
+def usan_gym_command() -> list[str]:
+    """The installed console script (as a user runs it), else the same entry point through this Python."""
+    script = Path(sys.executable).with_name("usan-gym")
+    if script.is_file():
+        return [str(script)]
+    return [sys.executable, "-c", "import sys; from usan_gym.cli import main; sys.exit(main())"]
 
 
 def test_run_writes_metrics_and_animation(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -14,8 +43,8 @@ def test_run_writes_metrics_and_animation(tmp_path: Path, capsys: pytest.Capture
     assert main(["run", "--env", "usan/Hallway-v0", "--agent", "random", "--episodes", "1", "--out", str(out)]) == 0
     data = json.loads((out / "metrics.json").read_text())
     (episode,) = data["episodes"]
-    assert episode["env"] == "usan/Hallway-v0" and episode["outcome"] in {
-        "success", "collision_human", "collision_obstacle", "timeout"}
+    assert episode["env"] == "usan/Hallway-v0" and episode["agent"] == "random" and episode["seed"] == 0
+    assert episode["metrics"][episode["outcome"]] == 1.0  # the outcome is the one the metrics count
     assert episode["metrics"]["path_length"] >= 0.0 and "spl" in episode["metrics"]
     gif = out / "usan_Hallway-v0_random_seed0.gif"
     frames = iio.imread(gif, index=None)
@@ -36,7 +65,7 @@ def test_bench_env_json_keys(capsys: pytest.CaptureFixture[str]) -> None:
     result = json.loads(capsys.readouterr().out)
     for key in ("steps_per_s_full", "steps_per_s_no_image", "bare_sensor_per_s", "full_over_bare"):
         assert result[key] > 0
-    assert result["full_over_bare"] == pytest.approx(result["bare_sensor_per_s"] / result["steps_per_s_full"])
+    assert result["full_over_bare"] > 1.0  # a full step costs more than its bare render + ray batch
     assert result["steps_per_s_no_image"] > result["steps_per_s_full"]
 
 
@@ -46,5 +75,44 @@ def test_bench_planner_keys() -> None:
     result = bench_planner(repeats=3)
     assert result["planner_samples"] == 400 and len(result["planner_objectives"]) == 8
     assert result["planner_ms_median"] > 0 and result["agent_step_over_env_step"] > 0
-    ratio = result["agent_step_ms_median"] / result["env_step_ms_median"]
-    assert result["agent_step_over_env_step"] == pytest.approx(ratio)
+    # The agent's step plans (with its context's objectives) and perceives: slower than one bare decision.
+    assert result["agent_step_ms_median"] > result["planner_ms_median"]
+
+
+def test_train_in_process_records_the_equivalent_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    config = tmp_path / "ppo.yaml"
+    config.write_text(TINY_PPO.replace("256", "64").replace("final_eval_episodes: 1", "final_eval_episodes: 0"))
+    out = tmp_path / "cli"
+    assert main(["train", "--algo", "ppo", "--env", "usan/Hallway-v0", "--config", str(config), "--out", str(out),
+                 "--no-image", "--vec-env", "dummy", "--no-progress", "--seed", "3"]) == 0
+    printed = capsys.readouterr().out
+    assert f"wrote {out / 'ppo_hallway.json'}" in printed and "final evaluation" not in printed
+    record = json.loads((out / "ppo_hallway.json").read_text())
+    assert record["training"]["seed"] == 3 and "evaluation" not in record
+    # Called from Python (this process's argv is pytest's): the record holds the line that reruns the config.
+    expected = TrainConfig("ppo", "usan/Hallway-v0", seed=3, config=str(config), out=str(out), no_image=True,
+                           vec_env="dummy", progress_bar=False).command_line(64, 1)
+    assert record["training"]["command"] == expected
+
+
+def test_train_as_a_fresh_process_with_the_progress_bar(tmp_path: Path) -> None:
+    config = tmp_path / "tiny ppo.yaml"  # a space: the recorded command must quote it
+    config.write_text(TINY_PPO)
+    out = tmp_path / "run"
+    argv = ["train", "--algo", "ppo", "--env", "usan/Hallway-v0", "--timesteps", "256", "--n-envs", "1",
+            "--vec-env", "dummy", "--no-image", "--config", str(config), "--out", str(out), "--name", "tiny",
+            "--final-eval-episodes", "1", "--torch-threads", "1"]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    done = subprocess.run([*usan_gym_command(), *argv], capture_output=True, text=True, timeout=120, env=env,
+                          cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "256/256" in done.stdout  # SB3's progress bar (tqdm + rich) drew its last state
+    assert "final evaluation, 1 episodes" in done.stdout
+    written = {line.removeprefix("wrote ") for line in done.stdout.splitlines() if line.startswith("wrote ")}
+    assert written == {str(out / f"tiny.{ext}") for ext in ("json", "pt", "png", "md")}
+    record = json.loads((out / "tiny.json").read_text())
+    command = "usan-gym " + shlex.join(argv)  # the real command line, every option as typed
+    assert record["training"]["command"] == command and shlex.split(command)[1:] == argv
+    assert record["training"]["timesteps"] == 256 and record["training"]["vec_env"] == "DummyVecEnv"
+    assert record["evaluation"]["episodes"] == 1 and "image" not in record["observe"]  # --no-image
+    assert f"- command: `{command}`" in (out / "tiny.md").read_text()

@@ -1,8 +1,9 @@
 # PPO hyperparameters for `usan-gym train --algo ppo` (rl-zoo style: one entry per env id, merged over
 # `default`). Keys: the arguments of stable_baselines3.PPO plus n_timesteps, n_envs, observe,
 # scenario_overrides, normalize / norm_obs_keys / norm_reward / clip_obs (VecNormalize), eval_freq,
-# eval_episodes, checkpoint_freq (env steps, all envs together), final_eval_episodes. An unknown key is an
-# error naming the field and this file.
+# eval_episodes, checkpoint_freq (env steps, all envs together), final_eval_episodes. Validated by the
+# models of usan_gym/training/hyperparameters.py: an unknown or badly typed key is an error naming the field
+# and this file.
 default:
   policy: MultiInputPolicy
   n_timesteps: 200000

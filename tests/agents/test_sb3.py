@@ -1,8 +1,7 @@
-"""SB3 baselines: features extractor, strict configs, training / export / load round trip, shipped policies."""
+"""SB3 baselines: features extractor, training / export / load round trip, the agent, shipped policies."""
 
 from __future__ import annotations
 
-import argparse
 import json
 import shutil
 from pathlib import Path
@@ -13,24 +12,25 @@ import pytest
 import torch as th
 from gymnasium import spaces
 
-import usan_gym
+from usan_gym.agent import Agent, BaseAgent
 from usan_gym.agents.sb3 import (
     MIXED_ENV_ID,
+    NO_IMAGE_KEYS,
     Sb3Agent,
     UsanFeaturesExtractor,
-    load_hyperparameters,
     masked_pool,
     model_name,
     models_dir,
     space_from_json,
     space_to_json,
 )
-from usan_gym.cli.train import register
-from usan_gym.training.sb3 import learning_curve, make_env, train
+from usan_gym.training.evaluation import evaluate_policy_file
+from usan_gym.training.sb3 import TrainConfig, train
+from usan_gym.training.vec_env import make_env
 
 SMALL = {"sensors": {"camera": {"width": 16, "height": 16}, "laser": {"beams": 31}},
          "task": {"max_episode_steps": 40}}
-NO_IMAGE = ["scan", "people", "people_mask", "goal", "velocity"]
+NO_IMAGE = list(NO_IMAGE_KEYS)
 TINY = {
     "ppo": "  n_steps: 64\n  batch_size: 32\n  n_epochs: 1\n  normalize: true\n  norm_obs_keys: [scan]\n",
     "sac": "  learning_starts: 64\n  batch_size: 32\n  buffer_size: 2000\n",
@@ -139,37 +139,7 @@ def test_spaces_round_trip_through_json() -> None:
         space_from_json({"type": "Box", "shape": [2]})
 
 
-# ------------------------------------------------------------------------------ configs
-
-
-@pytest.mark.parametrize("algo", ["ppo", "sac"])
-def test_shipped_configs_validate_for_every_env(algo: str) -> None:
-    for env_id in usan_gym.ENV_IDS:
-        hp = load_hyperparameters(algo, env_id)
-        assert hp["policy"] == "MultiInputPolicy" and hp["n_timesteps"] >= 1 and hp["n_envs"] >= 1
-    assert load_hyperparameters("ppo", "usan/Hallway-v0")["n_timesteps"] == 120_000  # the env's own entry
-
-
-@pytest.mark.parametrize("text, field", [
-    ("default:\n  n_stepz: 64\n", "default.n_stepz"),
-    ("usan/Hallway-v0:\n  policy_kwargs: {net_arch: [64], widths: 3}\n", "usan/Hallway-v0.policy_kwargs.widths"),
-    ("default:\n  policy_kwargs: {features_extractor_kwargs: {features_dims: 8}}\n",
-     "default.policy_kwargs.features_extractor_kwargs.features_dims"),
-    ("default:\n  n_timesteps: 10.5\n", "default.n_timesteps"),
-    ("default:\n  policy_kwargs: {activation_fn: sigmoid}\n", "default.policy_kwargs.activation_fn"),
-    ("default:\n  learning_rate: lin_0.001\n", "default.learning_rate"),
-])
-def test_bad_config_raises_naming_field_and_file(tmp_path: Path, text: str, field: str) -> None:
-    path = tmp_path / "bad.yaml"
-    path.write_text(text)
-    with pytest.raises(ValueError, match=field.replace(".", r"\.")) as info:
-        load_hyperparameters("ppo", "usan/Hallway-v0", path)
-    assert str(path) in str(info.value)
-
-
-def test_unknown_algo_and_model_names() -> None:
-    with pytest.raises(ValueError, match="unknown algo"):
-        load_hyperparameters("dqn", "usan/Hallway-v0")
+def test_model_names() -> None:
     assert model_name("ppo", "usan/MixedContext-v0") == "ppo_mixed_context"
     assert model_name("sac", "usan/Hallway-v0") == "sac_hallway"
 
@@ -179,16 +149,22 @@ def test_unknown_algo_and_model_names() -> None:
 
 @pytest.mark.parametrize("algo, observe_image", [("ppo", True), ("sac", False)])
 def test_train_save_load_predict_same_actions(tmp_path: Path, algo: str, observe_image: bool) -> None:
-    result = train(algo, "usan/Hallway-v0", config=tiny_config(tmp_path, algo), out=tmp_path / "run",
-                   no_image=not observe_image, overrides=SMALL, progress_bar=False, subprocess=False)
+    result = train(TrainConfig(algo, "usan/Hallway-v0", config=tiny_config(tmp_path, algo), out=tmp_path / "run",
+                               no_image=not observe_image, scenario_overrides=SMALL, progress_bar=False,
+                               vec_env="dummy"))
     names = {p.name for p in result.files}
     assert {f"{algo}_hallway.json", f"{algo}_hallway.pt", f"{algo}_hallway.png", f"{algo}_hallway.md"} <= names
     record = json.loads((tmp_path / "run" / f"{algo}_hallway.json").read_text())
     assert record["algo"] == algo and record["env_id"] == "usan/Hallway-v0"
-    assert record["training"]["timesteps"] >= 256 and record["training"]["seed"] == 0
+    assert record["training"]["timesteps"] == 256 and record["training"]["seed"] == 0
     assert record["training"]["command"].startswith(f"usan-gym train --algo {algo} --env usan/Hallway-v0")
     assert len(record["learning_curve"]["timesteps"]) == len(record["learning_curve"]["success_rate"]) > 0
-    assert record["evaluation"]["episodes"] == 1 and 0.0 <= record["evaluation"]["success_rate"] <= 1.0
+    assert record == result.record and record["training"]["scenario_overrides"] == SMALL
+    # The final evaluation ran the exported files: running them again gives the same numbers.
+    observe = None if observe_image else NO_IMAGE
+    assert record["evaluation"]["episodes"] == 1 and record["evaluation"]["seeds"] == [100_000, 100_000]
+    assert evaluate_policy_file(tmp_path / "run" / f"{algo}_hallway.json", "usan/Hallway-v0", 1, observe,
+                                SMALL) == record["evaluation"]
     assert ("image" in record["observe"]) == observe_image
     assert ("detections" in record["observe"]) == observe_image  # --no-image drops the detections too
     assert list((tmp_path / "run" / "checkpoints").glob("*.zip"))
@@ -216,51 +192,32 @@ def test_train_save_load_predict_same_actions(tmp_path: Path, algo: str, observe
 
 def test_resume_continues_from_a_checkpoint(tmp_path: Path) -> None:
     config = tiny_config(tmp_path, "ppo", timesteps=128)
-    train("ppo", "usan/Hallway-v0", config=config, out=tmp_path / "a", no_image=True, overrides=SMALL,
-          progress_bar=False, subprocess=False, final_eval_episodes=0)
+    common = {"config": config, "no_image": True, "scenario_overrides": SMALL, "progress_bar": False,
+              "vec_env": "dummy", "final_eval_episodes": 0}
+    first = train(TrainConfig("ppo", "usan/Hallway-v0", out=tmp_path / "a", **common))
     (checkpoint,) = sorted((tmp_path / "a" / "checkpoints").glob("*.zip"))
     assert checkpoint.with_suffix(".vecnormalize.npz").is_file()
-    result = train("ppo", "usan/Hallway-v0", timesteps=256, config=config, out=tmp_path / "b", no_image=True,
-                   overrides=SMALL, progress_bar=False, subprocess=False, resume=checkpoint, final_eval_episodes=0)
-    assert result.model.num_timesteps >= 256
+    result = train(TrainConfig("ppo", "usan/Hallway-v0", timesteps=256, out=tmp_path / "b", resume=checkpoint,
+                               **common))
+    assert first.model.num_timesteps == 128 and result.model.num_timesteps == 256
+    # The checkpoint's VecNormalize statistics came back: each run counts 2 reset and 128 step observations,
+    # the resumed statistics hold both runs' (a fresh VecNormalize would hold one run's).
+    assert first.model.get_vec_normalize_env().obs_rms["scan"].count == pytest.approx(130, abs=0.01)
+    assert result.model.get_vec_normalize_env().obs_rms["scan"].count == pytest.approx(260, abs=0.01)
+    assert result.record["training"]["timesteps"] == 256
     assert result.record["training"]["resumed_from"] == str(checkpoint)
     assert "evaluation" not in result.record
 
 
-def test_cli_train_runs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    parser = argparse.ArgumentParser()
-    register(parser.add_subparsers())
-    args = parser.parse_args(["train", "--algo", "ppo", "--env", "usan/Hallway-v0", "--timesteps", "64", "--config",
-                              str(tiny_config(tmp_path, "ppo", 64)), "--out", str(tmp_path / "cli"), "--no-image",
-                              "--vec-env", "dummy", "--no-progress", "--final-eval-episodes", "0", "--seed", "3"])
-    assert args.func(args) == 0
-    assert "wrote" in capsys.readouterr().out
-    record = json.loads((tmp_path / "cli" / "ppo_hallway.json").read_text())
-    assert record["training"]["seed"] == 3 and "--no-image" in record["training"]["command"]
-
-
-def test_social_monitor_keeps_the_episode_metrics() -> None:
-    env = make_env("usan/Hallway-v0", ["goal"], SMALL)
-    try:
-        env.reset(seed=0)
-        for _ in range(50):
-            _, _, terminated, truncated, info = env.step(np.array([1.0, 0.0], dtype=np.float32))
-            if terminated or truncated:
-                break
-        episode = info["episode"]
-        assert {"r", "l", "t", "path_length", "success", "spl"} <= set(episode)
-        assert episode["l"] <= 40 and "social_episode" not in info
-    finally:
-        env.close()
-
-
-def test_learning_curve_windows() -> None:
-    eps = [{"timesteps": 10 * k, "r": float(k), "outcome": "success" if k % 2 else "collision_human"}
-           for k in range(1, 9)]
-    curve = learning_curve(eps, points=4)
-    assert curve["timesteps"] == [20, 40, 60, 80] and curve["episode_return"] == [1.5, 3.5, 5.5, 7.5]
-    assert curve["success_rate"] == [0.5] * 4 and curve["collision_rate"] == [0.5] * 4
-    assert learning_curve([])["timesteps"] == []
+def test_sb3_agent_is_an_agent_with_every_hook() -> None:
+    agent = Sb3Agent.pretrained("ppo", "usan/Hallway-v0", seed=0)
+    assert isinstance(agent, BaseAgent) and isinstance(agent, Agent)
+    obs = observations(n=1, observe=NO_IMAGE, overrides=None)[0]
+    before, _ = agent.predict(obs, deterministic=True)
+    agent.reset()
+    agent.observe_info({"context": "hallway"})
+    assert agent.step_trace() == {}
+    np.testing.assert_array_equal(agent.predict(obs, deterministic=True)[0], before)  # the hooks change nothing
 
 
 # ------------------------------------------------------------------------------ shipped policies
@@ -361,10 +318,3 @@ def test_sb3_module_imports_without_the_simulator() -> None:
             "print(any(k.startswith('usan_gym.envs') for k in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False"]
-
-
-def test_training_rate_function_measures_env_steps() -> None:
-    from usan_gym.training.sb3 import ppo_training_steps_per_s
-
-    rate = ppo_training_steps_per_s(image=False, seconds=1.0, subprocess=False)
-    assert 1.0 < rate < 1e5
