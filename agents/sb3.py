@@ -393,14 +393,11 @@ class Sb3Agent(BaseAgent):
             ValueError: A corrupt, incomplete or mismatched JSON / weights / NPZ file.
             FileNotFoundError: A missing file.
         """
-        path = Path(path)
-        if path.suffix != ".json":
-            path = path.with_suffix(".json")
+        path = Path(path).with_suffix(".json")
         if not path.is_file():
             raise FileNotFoundError(f"no policy file {path}")
         record = _read_record(path)
-        obs_space = space_from_json(record["observation_space"])
-        act_space = space_from_json(record["action_space"])
+        obs_space, act_space = space_from_json(record["observation_space"]), space_from_json(record["action_space"])
         if not isinstance(obs_space, spaces.Dict) or not isinstance(act_space, spaces.Box):
             raise ValueError(f"{path}: needs a Dict observation space and a Box action space")
         try:
