@@ -1,35 +1,57 @@
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from usan_gym.datasets.images import (
-    CLASS_NAMES,
+from usan_gym.cli.context import register
+from usan_gym.datasets.image_poses import sample_poses
+from usan_gym.datasets.image_render import (
+    CONTENT_INDEX,
     MAX_FOREIGN_FRACTION,
     MIN_VISIBLE_FRACTION,
     SHIFTED_APPEARANCE,
-    SOURCE_SCENARIOS,
-    SPLITS,
-    generate_images,
-    load_dataset,
-    reset_seed,
-    save_dataset,
+    content_table,
     scenario_overrides,
     shows_class,
+)
+from usan_gym.datasets.image_store import ARRAYS, CLASS_NAMES, ImageDataset, load_dataset, save_dataset
+from usan_gym.datasets.images import (
+    SOURCE_SCENARIOS,
+    SPLITS,
+    ImageDatasetConfig,
+    generate_images,
+    reset_seed,
     source_quotas,
 )
+from usan_gym.envs.social_nav_env import SocialNavEnv
+from usan_gym.scenario import AppearanceConfig, load_scenario
+
+#: SHA-256 of the arrays of ``ImageDatasetConfig("train", 6, size=16, seed=3, poses_per_reset=2)`` (generator
+#: version 6): the same arguments give the same bytes. Bump GENERATOR_VERSION when a change is meant.
+TINY_SHA256 = "82ab27ae2d3a8a43b2eb2250c62fde3bccbf1df67dea79dcc6b78158904b751c"
+
+
+def _digest(ds: ImageDataset) -> str:
+    h = hashlib.sha256()
+    for key in ARRAYS:
+        a = getattr(ds, key)
+        h.update(str(a.dtype).encode())
+        h.update(str(a.shape).encode())
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
 
 
 @pytest.fixture(scope="module")
-def tiny() -> object:
-    return generate_images("train", 6, size=16, seed=3, poses_per_reset=2)
+def tiny() -> ImageDataset:
+    return generate_images(ImageDatasetConfig("train", 6, size=16, seed=3, poses_per_reset=2))
 
 
-def test_counts_shapes_and_manifest(tiny: object) -> None:
+def test_counts_shapes_and_manifest(tiny: ImageDataset) -> None:
     ds = tiny
     assert ds.images.shape == (24, 16, 16, 3) and ds.images.dtype == np.uint8
     assert ds.labels.dtype == np.int64 and np.bincount(ds.labels, minlength=4).tolist() == [6, 6, 6, 6]
@@ -42,7 +64,7 @@ def test_counts_shapes_and_manifest(tiny: object) -> None:
     assert ds.images.reshape(24, -1).std(axis=1).min() > 1.0
 
 
-def test_half_the_images_are_route_views(tiny: object) -> None:
+def test_half_the_images_are_route_views(tiny: ImageDataset) -> None:
     route = sum(n // 2 for quota in source_quotas(6).values() for n in quota.values())
     assert tiny.manifest["views"] == {"landmark": 24 - route, "route": route} and route >= 8
 
@@ -60,11 +82,8 @@ def test_visible_label_rule() -> None:
     np.testing.assert_array_equal(shows_class("other", shares), [0, 0, 0, 0, 0, 1, 0, 0, 0])
 
 
-def test_every_image_shows_its_class(tiny: object) -> None:
+def test_every_image_shows_its_class(tiny: ImageDataset) -> None:
     """Re-render each pose's segmentation: each image shows its class's content and no other class's."""
-    from usan_gym.datasets.images import CONTENT_INDEX, _content_table, scenario_overrides
-    from usan_gym.envs.social_nav_env import SocialNavEnv
-
     ds = tiny
     for i in np.linspace(0, len(ds) - 1, 12).astype(int):
         env = SocialNavEnv(SOURCE_SCENARIOS[ds.sources[i]], observe=["velocity"],
@@ -74,7 +93,7 @@ def test_every_image_shows_its_class(tiny: object) -> None:
             pose = ds.poses[i].astype(np.float64)
             env.world.set_robot_pose(pose)
             _, seg = env.world.camera_image(pose, segmentation=True)
-            content = _content_table(env.layout, env.world)
+            content = content_table(env.layout, env.world)
             share = np.bincount(content[seg[(seg >= 0) & (seg < len(content))]] + 1, minlength=4)[1:] / seg.size
         finally:
             env.close()
@@ -86,18 +105,15 @@ def test_every_image_shows_its_class(tiny: object) -> None:
         assert np.delete(share, [] if own is None else [own]).max() < 3 * MAX_FOREIGN_FRACTION, (i, cls, share)
 
 
-def test_generation_is_deterministic(tiny: object) -> None:
-    again = generate_images("train", 6, size=16, seed=3, poses_per_reset=2)
-    np.testing.assert_array_equal(again.images, tiny.images)
-    np.testing.assert_array_equal(again.labels, tiny.labels)
-    np.testing.assert_array_equal(again.poses, tiny.poses)
-    other = generate_images("train", 6, size=16, seed=4, poses_per_reset=2)
+def test_generation_is_deterministic(tiny: ImageDataset) -> None:
+    assert _digest(tiny) == TINY_SHA256
+    again = generate_images(ImageDatasetConfig("train", 6, size=16, seed=3, poses_per_reset=2))
+    assert _digest(again) == _digest(tiny) and again.manifest == tiny.manifest
+    other = generate_images(ImageDatasetConfig("train", 6, size=16, seed=4, poses_per_reset=2))
     assert not np.array_equal(other.images, tiny.images)
 
 
-def test_labels_match_the_region_of_a_rebuilt_world(tiny: object) -> None:
-    from usan_gym.envs.social_nav_env import SocialNavEnv
-
+def test_labels_match_the_region_of_a_rebuilt_world(tiny: ImageDataset) -> None:
     ds = tiny
     for i in np.linspace(0, len(ds) - 1, 8).astype(int):
         env = SocialNavEnv(SOURCE_SCENARIOS[ds.sources[i]], observe=["velocity"])
@@ -116,7 +132,19 @@ def test_split_seed_ranges_are_disjoint() -> None:
     with pytest.raises(ValueError, match="seed"):
         reset_seed("train", 1000, 0, 0)
     with pytest.raises(ValueError, match="split"):
-        generate_images("holdout", 2)
+        ImageDatasetConfig("holdout", 2)
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    (dict(split="holdout", per_class=2), "split must be one of"),
+    (dict(split="train", per_class=2, seed=1000), "seed must be in"),
+    (dict(split="train", per_class=2, size=4), "size must be >= 8"),
+    (dict(split="train", per_class=2, poses_per_reset=0), "poses_per_reset >= 1"),
+    (dict(split="train", per_class=0), "per_class must be at least 1"),
+])
+def test_bad_dataset_configs_are_refused(kwargs: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        ImageDatasetConfig(**kwargs)
 
 
 def test_quotas_sum_to_per_class() -> None:
@@ -129,8 +157,6 @@ def test_quotas_sum_to_per_class() -> None:
 
 
 def test_shifted_split_uses_unseen_appearance() -> None:
-    from usan_gym.scenario import AppearanceConfig, load_scenario
-
     default = AppearanceConfig()
     shifted = load_scenario("hallway", scenario_overrides("shifted", 32)).appearance
     assert set(shifted.texture_styles) == set(SHIFTED_APPEARANCE["texture_styles"])
@@ -138,11 +164,11 @@ def test_shifted_split_uses_unseen_appearance() -> None:
     assert not set(shifted.palette) & set(default.palette)
     assert shifted.light_ambient.hi < default.light_ambient.lo and shifted.light_diffuse.lo > default.light_diffuse.hi
     assert scenario_overrides("val", 32).get("appearance") is None
-    ds = generate_images("shifted", 2, size=16, seed=0, poses_per_reset=2)
+    ds = generate_images(ImageDatasetConfig("shifted", 2, size=16, seed=0, poses_per_reset=2))
     assert ds.manifest["appearance"] == SHIFTED_APPEARANCE and ds.seeds.min() >= 3 * 10**9
 
 
-def test_save_load_round_trip_and_corrupt_files(tiny: object, tmp_path: Path) -> None:
+def test_save_load_round_trip_and_corrupt_files(tiny: ImageDataset, tmp_path: Path) -> None:
     save_dataset(tiny, tmp_path / "d")
     back = load_dataset(tmp_path / "d")
     np.testing.assert_array_equal(back.images, tiny.images)
@@ -156,8 +182,6 @@ def test_save_load_round_trip_and_corrupt_files(tiny: object, tmp_path: Path) ->
 
 
 def test_dataset_images_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from usan_gym.cli.context import register
-
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers())
     args = parser.parse_args(["dataset", "images", "--per-class", "2", "--size", "16", "--split", "val",
@@ -170,13 +194,10 @@ def test_dataset_images_command(tmp_path: Path, capsys: pytest.CaptureFixture[st
 
 @pytest.mark.parametrize("scenario", ["art_gallery", "other"])
 def test_content_table_maps_boxes_to_their_class_content(scenario: str) -> None:
-    from usan_gym.datasets.images import _content_table
-    from usan_gym.envs.social_nav_env import SocialNavEnv
-
     env = SocialNavEnv(scenario, observe=["velocity"])
     try:
         env.reset(seed=0)
-        table = _content_table(env.layout, env.world)
+        table = content_table(env.layout, env.world)
         expected = {"artwork": 0, "vending_machine": 1, "wall": -1, "floor": -1}
         seen = set()
         for body, box in zip(env.world.box_body_ids, env.layout.boxes, strict=True):
@@ -187,3 +208,22 @@ def test_content_table_maps_boxes_to_their_class_content(scenario: str) -> None:
     finally:
         env.close()
     assert {0, 2} & seen == ({0} if scenario == "art_gallery" else {2})
+
+
+@pytest.mark.parametrize("view", ["landmark", "route"])
+def test_sampled_poses_stand_in_the_class_region_clear_of_people(view: str) -> None:
+    env = SocialNavEnv("vending_machine", observe=["velocity"])
+    try:
+        env.reset(seed=1)
+        people = env.crowd.positions[np.asarray(env.crowd.active, dtype=bool)]
+        poses = sample_poses(env.layout, "vending_machine", people, np.random.default_rng(0), 6, view=view)
+        labels = [env.layout.visual_context_at(p[:2]).value for p in poses]
+    finally:
+        env.close()
+    assert 0 < len(poses) <= 6 and set(labels) == {"vending_machine"}
+    assert np.all(np.abs(poses[:, 2]) <= np.pi)
+    if len(people):
+        assert np.linalg.norm(poses[:, None, :2] - people[None], axis=-1).min() >= 1.0
+    with pytest.raises(ValueError, match="view must be one of"):
+        sample_poses(env.layout, "hallway", people, np.random.default_rng(0), 2, view="aerial")
+

@@ -1,7 +1,8 @@
 from __future__ import annotations
 
-import argparse
-import json
+import pickle
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -9,28 +10,22 @@ import pytest
 import torch
 from torch import nn
 
+import usan_gym.agents.context_cnn as context_cnn
 from usan_gym.agents.context_cnn import (
     CLASS_NAMES,
-    Augmentation,
     ContextClassifier,
     ContextCNN,
-    augment,
-    classification_report,
+    count_parameters,
     default_model_path,
     flicker_per_minute,
     load_checkpoint,
+    network_class,
     rolling_mean,
     save_checkpoint,
-    train_context,
 )
+from usan_gym.datasets.images import ImageDatasetConfig, generate_images
+from usan_gym.experiments.perception import measure_flicker
 from usan_gym.types import Context
-
-
-@pytest.fixture(scope="module")
-def tiny_data() -> object:
-    from usan_gym.datasets.images import generate_images
-
-    return generate_images("train", 8, size=32, seed=5, poses_per_reset=2)
 
 
 def test_architecture_is_the_papers() -> None:
@@ -78,78 +73,14 @@ def test_bad_constructor_arguments() -> None:
         ContextCNN(64, fc=(10, 10))
 
 
-def test_flip_augmentation_is_exact_and_identity_without_change() -> None:
-    x = torch.rand(4, 3, 16, 16, generator=torch.Generator().manual_seed(1))
-    g = torch.Generator().manual_seed(0)
-    none = Augmentation(zoom=0, shear=0, shift=0, flip=0.0)
-    torch.testing.assert_close(augment(x, none, g), x, atol=1e-5, rtol=0)
-    flip = Augmentation(zoom=0, shear=0, shift=0, flip=1.0)
-    torch.testing.assert_close(augment(x, flip, g), torch.flip(x, dims=[3]), atol=1e-5, rtol=0)
-    full = augment(x, Augmentation(brightness=0.2, contrast=0.2), torch.Generator().manual_seed(3))
-    again = augment(x, Augmentation(brightness=0.2, contrast=0.2), torch.Generator().manual_seed(3))
-    torch.testing.assert_close(full, again)
-    assert full.min() >= 0 and full.max() <= 1 and not torch.allclose(full, x)
 
 
-def test_channel_shuffle_permutes_channels_and_saturation_keeps_grey() -> None:
-    x = torch.rand(64, 3, 8, 8, generator=torch.Generator().manual_seed(2))
-    geometric_off = dict(zoom=0, shear=0, shift=0, flip=0.0)
-    out = augment(x, Augmentation(**geometric_off, channel_shuffle=1.0), torch.Generator().manual_seed(0))
-    # every image is a channel permutation of its input, and several permutations occur
-    perms = []
-    for xi, oi in zip(x, out, strict=True):
-        match = [int(torch.argmin(((xi - oc) ** 2).sum(dim=(1, 2)))) for oc in oi]
-        torch.testing.assert_close(oi, xi[match])
-        perms.append(tuple(match))
-    assert len(set(perms)) >= 4
-    kept = augment(x, Augmentation(**geometric_off, channel_shuffle=0.0), torch.Generator().manual_seed(0))
-    torch.testing.assert_close(kept, x, atol=1e-5, rtol=0)
-    grey = x.mean(dim=1, keepdim=True).expand_as(x).contiguous()
-    desat = augment(grey, Augmentation(**geometric_off, saturation=0.5), torch.Generator().manual_seed(0))
-    torch.testing.assert_close(desat, grey, atol=1e-5, rtol=0)  # a grey image has no saturation to change
-    mid = 0.25 + 0.5 * x  # no pixel leaves [0, 1] at a factor of at most 1.5
-    sat = augment(mid, Augmentation(**geometric_off, saturation=0.5), torch.Generator().manual_seed(0))
-    torch.testing.assert_close(sat.mean(dim=1), mid.mean(dim=1), atol=1e-5, rtol=0)  # each pixel's grey kept
-    assert not torch.allclose(sat, mid)
 
 
-def test_training_continues_from_an_init_network(tiny_data: object) -> None:
-    ds = tiny_data
-    kw = dict(epochs=1, seed=0, batch_size=8, patience=100, dropout=0.0, augmentation=None)
-    first = train_context(ds.images, ds.labels, ds.images, ds.labels, lr=2e-3, **kw)
-    x = torch.from_numpy(ds.images[:4]).permute(0, 3, 1, 2).float() / 255.0
-    # with a zero rate the continued network is the init network, normalization included
-    same = train_context(ds.images, ds.labels, ds.images, ds.labels, lr=0.0, init=first.model, **kw)
-    torch.testing.assert_close(same.model.predict_proba(x), first.model.predict_proba(x))
-    torch.testing.assert_close(same.model.mean, first.model.mean)
-    moved = train_context(ds.images, ds.labels, ds.images, ds.labels, lr=2e-3, init=first.model, **kw)
-    assert not torch.allclose(moved.model.predict_proba(x), first.model.predict_proba(x))
-    with pytest.raises(ValueError, match="init network"):
-        train_context(ds.images, ds.labels, ds.images, ds.labels, init=ContextCNN(64), **kw)
 
 
-def test_training_lowers_the_loss_and_is_seeded(tiny_data: object) -> None:
-    ds = tiny_data
-    kw = dict(epochs=8, seed=0, batch_size=8, lr=2e-3, patience=100, dropout=0.0, augmentation=None)
-    res = train_context(ds.images, ds.labels, ds.images, ds.labels, **kw)
-    losses = [h["loss"] for h in res.history]
-    assert len(losses) == 8 and losses[-1] < 0.8 * losses[0]
-    assert res.meta["metrics"]["val_accuracy"] > 0.4 and res.meta["input_size"] == 32
-    assert res.meta["classes"] == list(CLASS_NAMES)
-    again = train_context(ds.images, ds.labels, ds.images, ds.labels, **{**kw, "epochs": 2})
-    assert [h["loss"] for h in again.history] == losses[:2]
-    short = train_context(ds.images, ds.labels, ds.images, ds.labels, **{**kw, "max_steps": 1})
-    assert len(short.history) == 1
 
 
-def test_learning_rate_halves_on_a_plateau(tiny_data: object) -> None:
-    ds = tiny_data
-    # lr 1e-12: the weights do not move, so val accuracy never improves after epoch 1.
-    kw = dict(epochs=5, seed=0, batch_size=16, lr=1e-12, patience=100, dropout=0.0, augmentation=None)
-    plateau = train_context(ds.images, ds.labels, ds.images, ds.labels, lr_patience=2, **kw)
-    assert [h["lr"] for h in plateau.history] == [1e-12, 1e-12, 1e-12, 5e-13, 5e-13]
-    constant = train_context(ds.images, ds.labels, ds.images, ds.labels, lr_patience=0, **kw)
-    assert {h["lr"] for h in constant.history} == {1e-12}
 
 
 def test_checkpoint_round_trip_and_errors(tmp_path: Path) -> None:
@@ -177,19 +108,11 @@ def test_checkpoint_round_trip_and_errors(tmp_path: Path) -> None:
     save_checkpoint(net, {k: v for k, v in meta.items() if k != "classes"}, tmp_path / "nometa.pt")
     with pytest.raises(ValueError, match="lacks"):
         load_checkpoint(tmp_path / "nometa.pt")
-    torch.save({"state_dict": net.state_dict(), "meta": meta, "code": Augmentation()}, tmp_path / "pickled.pt")
+    torch.save({"state_dict": net.state_dict(), "meta": meta, "code": Context.HALLWAY}, tmp_path / "pickled.pt")
     with pytest.raises(ValueError, match="corrupt"):
         load_checkpoint(tmp_path / "pickled.pt")  # weights_only refuses arbitrary objects
 
 
-def test_classification_report_values() -> None:
-    rep = classification_report(np.array([0, 0, 1, 1, 2, 3]), np.array([0, 1, 1, 1, 2, 2]))
-    assert rep["accuracy"] == pytest.approx(4 / 6)
-    assert rep["confusion"] == [[1, 1, 0, 0], [0, 2, 0, 0], [0, 0, 1, 0], [0, 0, 1, 0]]
-    a, h, v = rep["per_class"]["art_gallery"], rep["per_class"]["hallway"], rep["per_class"]["vending_machine"]
-    assert (a["precision"], a["recall"]) == (1.0, 0.5) and a["f1"] == pytest.approx(2 / 3)
-    assert h["precision"] == pytest.approx(2 / 3) and h["recall"] == 1.0
-    assert v == {"precision": 0.0, "recall": 0.0, "f1": 0.0, "support": 1}
 
 
 def test_rolling_mean_and_flicker_on_a_flickering_sequence() -> None:
@@ -251,60 +174,27 @@ def test_classifier_resizes_any_image() -> None:
 
 
 def test_shipped_model_classifies_fresh_renders() -> None:
-    from usan_gym.datasets.images import generate_images
-
     assert default_model_path().is_file(), "agents/models/context_cnn.pt must ship with the package"
     clf = ContextClassifier.pretrained(window=1)
     assert clf.model.input_size == 64
-    ds = generate_images("test", 10, size=64, seed=900, poses_per_reset=2)
+    ds = generate_images(ImageDatasetConfig("test", 10, size=64, seed=900, poses_per_reset=2))
     pred = clf.model.predict_proba(torch.from_numpy(ds.images).permute(0, 3, 1, 2).float() / 255).argmax(1)
     assert float((pred.numpy() == ds.labels).mean()) >= 0.85
 
 
-def test_train_and_eval_commands(tiny_data: object, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from usan_gym.cli.context import register
-    from usan_gym.datasets.images import save_dataset
-    from usan_gym.experiments.bench import cnn_inference_ms
-
-    save_dataset(tiny_data, tmp_path / "data" / "train")
-    save_dataset(tiny_data, tmp_path / "data" / "val")
-    parser = argparse.ArgumentParser()
-    register(parser.add_subparsers())
-    args = parser.parse_args(["train-context", "--data", str(tmp_path / "data"), "--epochs", "1", "--seed", "0",
-                              "--out", str(tmp_path / "m.pt")])
-    assert args.func(args) == 0
-    card = json.loads((tmp_path / "m.json").read_text())
-    assert card["meta"]["epochs"] == 1 and len(card["history"]) == 1
-    capsys.readouterr()
-    args = parser.parse_args(["eval-context", "--model", str(tmp_path / "m.pt"), "--data",
-                              str(tmp_path / "data" / "val"), "--png", str(tmp_path / "cm.png"), "--json"])
-    assert args.func(args) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert set(out) == {"accuracy", "per_class", "confusion", "classes"}
-    assert np.asarray(out["confusion"]).sum() == 32 and set(out["per_class"]) == set(CLASS_NAMES)
-    assert (tmp_path / "cm.png").stat().st_size > 1000
-    args = parser.parse_args(["eval-context", "--model", str(tmp_path / "m.pt"), "--data",
-                              str(tmp_path / "data" / "val"), "--png", str(tmp_path / "cm2.png")])
-    assert args.func(args) == 0
-    text = capsys.readouterr().out
-    assert "Precision" in text and "accuracy" in text and "vending_machine" in text
-    assert 0 < cnn_inference_ms(32, repeats=3) < 1000
 
 
 def test_measure_flicker_on_a_short_drive() -> None:
-    from usan_gym.experiments.perception import measure_flicker
-
-    out = measure_flicker(steps=30, seed=0, windows=(1, 5))
+    out = measure_flicker(steps=30, seed=0, windows=(1, 5), hold=1)
     assert out["steps"] == 30 and out["seconds"] == pytest.approx(30 * 0.1)
     assert set(out["recall_raw"]) <= set(CLASS_NAMES) and out["recall_raw"]
-    assert all(0.0 <= r <= 1.0 for r in out["recall_raw"].values())
     # Window 1 is no smoothing: the same labels as the raw CNN.
     assert out["smoothed"]["1"]["flicker_per_min"] == out["flicker_raw_per_min"]
     assert out["smoothed"]["1"]["accuracy"] == out["accuracy_raw"]
-    # Holding the label can only remove changes.
+    # A hold of 1 reports every frame's leader: the held labels are the smoothed ones.
     for w in ("1", "5"):
-        assert out["smoothed"][w]["held_flicker_per_min"] <= out["smoothed"][w]["flicker_per_min"]
-        assert 0.0 <= out["smoothed"][w]["held_accuracy"] <= 1.0
+        assert out["smoothed"][w]["held_flicker_per_min"] == out["smoothed"][w]["flicker_per_min"]
+        assert out["smoothed"][w]["held_accuracy"] == out["smoothed"][w]["accuracy"]
 
 
 def test_label_hold_needs_a_persistent_new_leader() -> None:
@@ -322,3 +212,21 @@ def test_label_hold_needs_a_persistent_new_leader() -> None:
     assert clf.predict(image)[0] == h  # the first frame sets the label without waiting
     with pytest.raises(ValueError, match="hold"):
         _Scripted(np.array([a]), window=1, hold=0)
+
+
+def test_the_network_class_is_made_once_and_pickles_by_name() -> None:
+    assert ContextCNN is network_class() is context_cnn.ContextCNN
+    net = ContextCNN(8)
+    assert isinstance(net, nn.Module) and type(net).__qualname__ == "ContextCNN"
+    assert type(pickle.loads(pickle.dumps(net))) is ContextCNN
+    assert count_parameters(net) == sum(p.numel() for p in net.parameters())
+    with pytest.raises(AttributeError, match="no attribute"):
+        _ = context_cnn.NoSuchName
+
+
+def test_importing_the_inference_side_does_not_load_torch() -> None:
+    """The agent imports this module whatever its perception; only building a network loads torch."""
+    code = ("import sys, usan_gym.agents.context_cnn as c, usan_gym.experiments.perception; "
+            "print('torch' in sys.modules); c.network_class(); print('torch' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["False", "True"]

@@ -1,14 +1,15 @@
 """CLI for the visual context CNN: ``dataset images``, ``train-context``, ``eval-context``.
 
 * ``usan-gym dataset images --per-class N --size 64 --split train --seed S --out DIR`` renders a dataset
-  (format: :mod:`usan_gym.datasets.images`);
+  (:mod:`usan_gym.datasets.images`; format: :mod:`usan_gym.datasets.image_store`);
 * ``usan-gym train-context --data DIR --epochs E --seed S --out FILE`` trains the paper's CNN on
-  ``DIR/train`` with early stopping on ``DIR/val`` (or on ``--train`` / ``--val`` folders);
+  ``DIR/train`` with early stopping on ``DIR/val`` (or on ``--train`` / ``--val`` folders;
+  :mod:`usan_gym.training.context_cnn`);
 * ``usan-gym eval-context [--model FILE] --data DIR [--json]`` prints the paper's Table II layout
   (precision, recall, F1 per class, overall accuracy) and saves a confusion-matrix PNG.
 
-Also the measurements used by the bench and the model card: :func:`cnn_inference_ms` and
-:func:`measure_flicker`.
+The handlers parse and print; torch loads only when a handler runs (the library modules import it
+inside their functions), so ``usan-gym --help`` stays fast.
 """
 
 from __future__ import annotations
@@ -19,16 +20,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from usan_gym.agents.context_cnn import (
-    Augmentation,
-    default_model_path,
-    evaluate,
-    load_checkpoint,
-    save_checkpoint,
-    train_context,
-)
-from usan_gym.datasets.images import SPLITS, generate_images, load_dataset, save_dataset
+from usan_gym.agents.context_cnn import default_model_path, load_checkpoint
+from usan_gym.datasets.image_store import load_dataset, save_dataset
+from usan_gym.datasets.images import SPLITS, ImageDatasetConfig, generate_images
 from usan_gym.experiments.plots import save_confusion_png
+from usan_gym.training.context_cnn import Augmentation, ContextTrainConfig, evaluate, train_context_files
 
 
 # ----------------------------------------------------------------------------- registration
@@ -93,51 +89,40 @@ def register(sub: argparse._SubParsersAction) -> None:
 def cmd_dataset_images(args: argparse.Namespace) -> int:
     """Render and save an image dataset."""
     t0 = time.perf_counter()
-    ds = generate_images(args.split, args.per_class, size=args.size, seed=args.seed,
-                         poses_per_reset=args.poses_per_reset, progress=True)
+    config = ImageDatasetConfig(args.split, args.per_class, size=args.size, seed=args.seed,
+                                poses_per_reset=args.poses_per_reset)
+    ds = generate_images(config, progress=True)
     out = save_dataset(ds, args.out)
     counts = ", ".join(f"{c} {n}" for c, n in ds.manifest["counts"].items())
     print(f"wrote {len(ds)} images ({counts}) of split {args.split} to {out} in {time.perf_counter() - t0:.1f} s")
     return 0
 
 
+def _train_config(args: argparse.Namespace) -> ContextTrainConfig:
+    """The :class:`usan_gym.training.context_cnn.ContextTrainConfig` of ``train-context``'s flags."""
+    aug = Augmentation(brightness=args.color_jitter, contrast=args.color_jitter, saturation=args.saturation_jitter,
+                       channel_shuffle=args.channel_shuffle)
+    return ContextTrainConfig(epochs=args.epochs, seed=args.seed, batch_size=args.batch_size, lr=args.lr,
+                              patience=args.patience, lr_patience=args.lr_patience, dropout=args.dropout,
+                              augmentation=aug, progress=True,
+                              max_seconds=None if args.max_minutes is None else 60.0 * args.max_minutes)
+
+
 def cmd_train_context(args: argparse.Namespace) -> int:
     """Train the CNN and write the checkpoint plus a JSON with its metrics and history."""
     if args.data is None and (args.train is None or args.val is None):
         raise ValueError("train-context needs --data DIR (with train/ and val/) or both --train and --val")
+    if args.init is not None and Path(args.init).resolve() == Path(args.out).resolve():
+        raise ValueError(f"--init and --out are the same file ({args.out}); write the continued run elsewhere")
     train_dir = Path(args.train or Path(args.data) / "train")
     val_dir = Path(args.val or Path(args.data) / "val")
-    train, val = load_dataset(train_dir), load_dataset(val_dir)
-    init = None
-    if args.init is not None:
-        init, init_meta = load_checkpoint(args.init, input_size=int(train.images.shape[1]))
-        if Path(args.init).resolve() == Path(args.out).resolve():
-            raise ValueError(f"--init and --out are the same file ({args.out}); write the continued run elsewhere")
-    t0 = time.perf_counter()
-    aug = Augmentation(brightness=args.color_jitter, contrast=args.color_jitter, saturation=args.saturation_jitter,
-                       channel_shuffle=args.channel_shuffle)
-    result = train_context(train.images, train.labels, val.images, val.labels, epochs=args.epochs, seed=args.seed,
-                           batch_size=args.batch_size, lr=args.lr, patience=args.patience, dropout=args.dropout,
-                           augmentation=aug, progress=True, lr_patience=args.lr_patience, init=init,
-                           on_best=lambda m, meta: save_checkpoint(m, meta, args.out),
-                           max_seconds=None if args.max_minutes is None else 60.0 * args.max_minutes)
-    wall = time.perf_counter() - t0
-    meta = result.meta
-    meta["train_wall_clock_s"] = round(wall, 1)
-    meta["lr_patience"] = args.lr_patience
-    if init is not None:
-        meta["init"] = {"checkpoint": str(args.init), "seed": init_meta.get("seed"), "epochs": init_meta.get("epochs"),
-                        "best_epoch": init_meta.get("best_epoch"),
-                        "val_accuracy": init_meta.get("metrics", {}).get("val_accuracy")}
-    meta["data"] = {"train": str(train_dir), "val": str(val_dir), "train_size": len(train), "val_size": len(val)}
-    meta["metrics"]["val"] = evaluate(result.model, val.images, val.labels)
-    out = save_checkpoint(result.model, meta, args.out)
-    out.with_suffix(".json").write_text(json.dumps({"meta": meta, "history": result.history}, indent=2) + "\n")
+    result = train_context_files(train_dir, val_dir, args.out, _train_config(args), init=args.init)
     for h in result.history:
         print(f"epoch {h['epoch']:3d}  loss {h['loss']:.4f}  train acc {h['train_accuracy']:.4f}  "
               f"val acc {h['val_accuracy']:.4f}")
-    print(f"best epoch {meta['best_epoch']} val accuracy {meta['metrics']['val_accuracy']:.4f}; "
-          f"{wall:.0f} s; wrote {out} and {out.with_suffix('.json')}")
+    out = Path(args.out)
+    print(f"best epoch {result.meta['best_epoch']} val accuracy {result.meta['metrics']['val_accuracy']:.4f}; "
+          f"{result.wall_s:.0f} s; wrote {out} and {out.with_suffix('.json')}")
     return 0
 
 
@@ -167,13 +152,3 @@ def format_table(report: dict[str, Any], title: str = "") -> str:
         lines.append(f"{c:18s} {m['precision']:9.3f} {m['recall']:7.3f} {m['f1']:8.3f} {m['support']:8d}")
     lines.append(f"{'accuracy':18s} {report['accuracy']:9.4f}")
     return "\n".join(lines)
-
-
-
-
-
-
-
-
-
-

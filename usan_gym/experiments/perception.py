@@ -132,45 +132,53 @@ def measure_localization(env_ids: Sequence[str] = ("usan/ArtGallery-v0", "usan/V
     result: dict[str, Any] = {}
     for env_id in env_ids:
         env = gym.make(env_id, observe=["scan", "detections", "detections_mask", "velocity", "people", "people_mask"])
-        centre_err, outline_err, track_err, tracked = [], [], [], 0
+        errors: dict[str, list[np.ndarray]] = {"centre": [], "outline": [], "tracker": []}
         try:
             for ep in range(episodes):
-                obs, _ = env.reset(seed=seed + ep)
-                base = env.unwrapped
-                target = np.asarray(base.layout.boxes[base.layout.activity_zones[0].box].center[:2])
-                tracker = ObjectTracker()
-                for _ in range(steps):
-                    pose = base.state.robot_pose
-                    people = obs["people"][obs["people_mask"].astype(bool), :2]
-                    objects = localize_objects(obs["detections"], obs["detections_mask"], obs["scan"], people=people)
-                    tracker.update(obs["velocity"], objects)
-                    truth = _box_targets(base.layout, pose)
-                    for kind, (centres, feet) in truth.items():
-                        pts = np.array([o[1] for o in objects if o[0] == kind]).reshape(-1, 2)
-                        c, o = _errors(pts, centres, feet)
-                        centre_err.append(c)
-                        outline_err.append(o)
-                    obs, _, terminated, truncated, _ = env.step(_steer(world_to_frame(target, pose), base))
-                    if terminated or truncated:
-                        break
-                truth = _box_targets(base.layout, base.state.robot_pose)
-                for est in tracker.objects_in_robot_frame():
-                    centres, feet = truth[est.class_name]
-                    track_err.append(_errors(est.point[None], centres, feet)[0])
-                    tracked += 1
+                _localization_episode(env, seed + ep, steps, errors)
         finally:
             env.close()
-        ce, oe = np.concatenate(centre_err), np.concatenate(outline_err)
-        te = np.concatenate(track_err) if track_err else np.zeros(0)
+        ce, oe = np.concatenate(errors["centre"]), np.concatenate(errors["outline"])
+        te = np.concatenate(errors["tracker"]) if errors["tracker"] else np.zeros(0)
         result[env_id] = {
             "detections": int(len(ce)),
             "median_error_centre": float(np.median(ce)) if len(ce) else float("nan"),
             "median_error_outline": float(np.median(oe)) if len(oe) else float("nan"),
             "p90_error_centre": float(np.quantile(ce, 0.9)) if len(ce) else float("nan"),
             "tracker_median_error_centre": float(np.median(te)) if len(te) else float("nan"),
-            "tracker_objects": tracked,
+            "tracker_objects": len(errors["tracker"]),
         }
     return result
+
+
+def _localization_episode(env: Any, seed: int, steps: int, errors: dict[str, list[np.ndarray]]) -> None:
+    """One episode of :func:`measure_localization`: append its errors [m] to ``errors``.
+
+    ``errors["centre"]`` / ``["outline"]`` get one array per step and class (every detection's distance to
+    the nearest box centre / outline of its class), ``errors["tracker"]`` one array per tracked object at
+    the end.
+    """
+    obs, _ = env.reset(seed=seed)
+    base = env.unwrapped
+    target = np.asarray(base.layout.boxes[base.layout.activity_zones[0].box].center[:2])
+    tracker = ObjectTracker()
+    for _ in range(steps):
+        pose = base.state.robot_pose
+        people = obs["people"][obs["people_mask"].astype(bool), :2]
+        objects = localize_objects(obs["detections"], obs["detections_mask"], obs["scan"], people=people)
+        tracker.update(obs["velocity"], objects)
+        for kind, (centres, feet) in _box_targets(base.layout, pose).items():
+            pts = np.array([o[1] for o in objects if o[0] == kind]).reshape(-1, 2)
+            c, o = _errors(pts, centres, feet)
+            errors["centre"].append(c)
+            errors["outline"].append(o)
+        obs, _, terminated, truncated, _ = env.step(_steer(world_to_frame(target, pose), base))
+        if terminated or truncated:
+            break
+    truth = _box_targets(base.layout, base.state.robot_pose)
+    for est in tracker.objects_in_robot_frame():
+        centres, feet = truth[est.class_name]
+        errors["tracker"].append(_errors(est.point[None], centres, feet)[0])
 
 
 def _steer(local_target: np.ndarray, base: Any) -> np.ndarray:
