@@ -1,4 +1,4 @@
-"""Agents that act on usan-gym observations with an SB3-like ``predict`` interface.
+"""Agents that act on usan-gym observations: each is a :class:`usan_gym.agent.Agent` (SB3's ``predict``).
 
 Names load on first use, so that ``import usan_gym.agents`` stays light (torch only when the CNN is used).
 """
@@ -18,10 +18,17 @@ _EXPORTS: dict[str, str] = {
     "localize_objects": "usan_gym.agents.localization",
     "ObjectiveSelector": "usan_gym.agents.selector",
     "UsanAgent": "usan_gym.agents.usan_agent",
-    "DwaAgent": "usan_gym.agents.usan_agent",
-    "PaccetPlanner": "usan_gym.agents.planner",
+    "DwaAgent": "usan_gym.agents.dwa",
+    "TrajectoryPlanner": "usan_gym.agents.planner",
     "PlanRecord": "usan_gym.agents.planner",
     "Scene": "usan_gym.agents.scene",
+    "PerceivedGroup": "usan_gym.agents.scene",
+    "CorridorEstimate": "usan_gym.agents.scene",
+    "Perception": "usan_gym.agents.perception",
+    "Percept": "usan_gym.agents.perception",
+    "SocialGoalFilter": "usan_gym.agents.social_goals",
+    "RouteStage": "usan_gym.agents.route",
+    "UsanConfig": "usan_gym.agents.usan_config",
     "OBJECTIVES": "usan_gym.agents.objectives",
     "paccet_scores": "usan_gym.agents.paccet",
     "pareto_front_mask": "usan_gym.agents.paccet",

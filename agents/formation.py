@@ -1,7 +1,7 @@
 """Formation perception from the laser people tracker: grouping, shape features and a linear SVM.
 
 The USAN agent decides whether the people it tracks stand in a *queue* or an *O-formation*
-(DESIGN section 6). Three steps, all on robot-frame positions [m]:
+(docs/architecture.md, "Perception"). Three steps, all on robot-frame positions [m]:
 
 1. :func:`group_people`: single-linkage clustering (connected components of the graph that links
    people closer than ``link_distance``).

@@ -12,32 +12,26 @@ Works from observations only (no simulator imports).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from usan_gym.agent import SensorSpec
+from usan_gym.agents.usan_config import ObjectTracking
 from usan_gym.geometry import column_to_bearing as geometry_column_to_bearing
-from usan_gym.geometry import frame_to_world, integrate_unicycle, world_to_frame
+from usan_gym.geometry import frame_to_world, integrate_unicycle, scan_angles, world_to_frame
 from usan_gym.types import DETECTION_CLASSES
 
 #: Object classes localized by default (persons come from the laser people tracker instead).
 OBJECT_CLASSES: tuple[str, ...] = ("artwork", "vending_machine")
 
-#: Default sensor geometry of the usan-gym robot (scenario defaults).
-CAMERA_HFOV: float = math.radians(60.0)
-SCAN_FOV: float = math.radians(270.0)
-RANGE_MAX: float = 10.0
 #: The camera sits this far ahead of the laser / robot centre along x [m].
 CAMERA_X: float = 0.1
 #: Principal point (normalized column) of the simulator's camera: measured against projected ground truth,
 #: its detection boxes sit half a pixel right of an ideal pinhole's (0.5 / 64 at the default 64 px width;
 #: 614 artwork boxes, both edges +0.0074..+0.0096). Pass 0.5 for an ideal camera, 0.5 + 0.5 / W for width W.
 PRINCIPAL_U: float = 0.5 + 0.5 / 64
-#: Control period of the envs [s].
-DT: float = 0.1
-
 #: Beams read either side of the bearing's beam (window = 2 * BEAM_WINDOW + 1 beams).
 BEAM_WINDOW: int = 2
 #: Laser returns this close to a tracked person are the person, not an object [m].
@@ -54,11 +48,6 @@ LocalizedObject = tuple[str, np.ndarray, float]
 def column_to_bearing(u: np.ndarray, hfov_rad: float, principal_u: float = 0.5) -> np.ndarray:
     """Pinhole bearing of normalized columns: :func:`usan_gym.geometry.column_to_bearing`."""
     return geometry_column_to_bearing(u, hfov_rad, principal_u)
-
-
-def beam_angles(n_beams: int, scan_fov_rad: float) -> np.ndarray:
-    """Beam bearings (n,) [rad]: counter-clockwise from -fov/2 to +fov/2 inclusive."""
-    return np.linspace(-0.5 * scan_fov_rad, 0.5 * scan_fov_rad, n_beams)
 
 
 def laser_range_at(scan: np.ndarray, bearings: np.ndarray, scan_fov_rad: float, range_max: float,
@@ -123,7 +112,7 @@ def mask_people_beams(scan: np.ndarray, people: np.ndarray, scan_fov_rad: float,
     pts = np.asarray(people, dtype=np.float64).reshape(-1, 2)
     if len(pts) == 0 or len(ranges) < 2:
         return ranges
-    a = beam_angles(len(ranges), scan_fov_rad)
+    a = scan_angles(len(ranges), scan_fov_rad)
     ends = ranges[:, None] * np.stack([np.cos(a), np.sin(a)], axis=1)
     near = np.linalg.norm(ends[:, None, :] - pts[None, :, :], axis=-1).min(axis=1) <= person_radius
     ranges[near] = np.nan
@@ -189,7 +178,7 @@ def ray_surface_distance(ranges: np.ndarray, phi: np.ndarray, laser_bearing: np.
     """
     n = len(ranges)
     step = scan_fov_rad / (n - 1)
-    angles = beam_angles(n, scan_fov_rad)
+    angles = scan_angles(n, scan_fov_rad)
     with np.errstate(invalid="ignore"):
         good = np.isfinite(ranges) & (ranges < range_max - MAX_RANGE_MARGIN) & (ranges > 0.0)
     hits = np.where(good[:, None], ranges[:, None] * np.stack([np.cos(angles), np.sin(angles)], axis=1), np.nan)
@@ -233,8 +222,7 @@ def _ray_points(ranges: np.ndarray, phi: np.ndarray, span_half: np.ndarray, scan
     return np.stack([camera_x + rho * np.cos(phi), rho * np.sin(phi)], axis=1)
 
 
-def localize_objects(detections: np.ndarray, mask: np.ndarray, scan: np.ndarray, hfov_rad: float = CAMERA_HFOV,
-                     scan_fov_rad: float = SCAN_FOV, range_max: float = RANGE_MAX,
+def localize_objects(detections: np.ndarray, mask: np.ndarray, scan: np.ndarray, sensors: SensorSpec | None = None,
                      classes: Sequence[str] = OBJECT_CLASSES, camera_x: float = CAMERA_X,
                      window: int = BEAM_WINDOW, people: np.ndarray | None = None,
                      principal_u: float = PRINCIPAL_U) -> list[LocalizedObject]:
@@ -254,9 +242,7 @@ def localize_objects(detections: np.ndarray, mask: np.ndarray, scan: np.ndarray,
         detections: (D, 6) rows [class, u_min, u_max, v_min, v_max, score] (normalized image coords).
         mask: (D,) 1 = valid row.
         scan: (n,) laser ranges [m], counter-clockwise from -scan_fov/2.
-        hfov_rad: Camera horizontal field of view [rad].
-        scan_fov_rad: Laser field of view [rad].
-        range_max: Laser maximum range [m].
+        sensors: Camera field of view, laser field of view and range (default: the robot's defaults).
         classes: Class names to localize (from ``usan_gym.types.DETECTION_CLASSES``).
         camera_x: Camera position ahead of the laser along x [m].
         window: Beams either side of the bearing.
@@ -273,6 +259,8 @@ def localize_objects(detections: np.ndarray, mask: np.ndarray, scan: np.ndarray,
     if unknown:
         raise ValueError(f"unknown detection class(es) {unknown}; known: {list(DETECTION_CLASSES)}")
     det, valid = _validate_detections(detections, mask)
+    sensors = sensors or SensorSpec()
+    hfov_rad, scan_fov_rad, range_max = sensors.camera_hfov, sensors.scan_fov, sensors.scan_range
     ranges = np.asarray(scan, dtype=np.float64).reshape(-1)
     if not np.all(np.isfinite(ranges)):
         raise ValueError("scan contains NaN or inf")
@@ -330,26 +318,19 @@ class ObjectTracker:
     more than ``forget_steps`` updates is dropped.
 
     Args:
-        association_distance: Gate for matching a sighting to an estimate [m].
-        forget_steps: Updates an estimate survives without a sighting.
-        dt: Control period [s].
-        max_sightings: Cap of the averaging count.
-        hfov_rad: Camera horizontal field of view [rad] (for :meth:`update_from_observation`).
-        scan_fov_rad: Laser field of view [rad].
-        range_max: Laser maximum range [m].
+        sensors: The camera and laser geometry and the control period ``dt`` (default: the robot's defaults).
+        config: Association gate, forget steps and averaging cap (``usan.yaml`` ``object_tracker``).
     """
 
-    def __init__(self, association_distance: float = 0.7, forget_steps: int = 50, dt: float = DT,
-                 max_sightings: int = 30, hfov_rad: float = CAMERA_HFOV, scan_fov_rad: float = SCAN_FOV,
-                 range_max: float = RANGE_MAX) -> None:
+    def __init__(self, sensors: SensorSpec | None = None, config: ObjectTracking | None = None) -> None:
         """See the class docstring."""
-        if association_distance <= 0 or forget_steps < 0 or dt <= 0 or max_sightings < 1:
-            raise ValueError("association_distance and dt must be positive, forget_steps >= 0, max_sightings >= 1")
-        self.association_distance = float(association_distance)
-        self.forget_steps = int(forget_steps)
-        self.dt = float(dt)
-        self.max_sightings = int(max_sightings)
-        self.hfov_rad, self.scan_fov_rad, self.range_max = float(hfov_rad), float(scan_fov_rad), float(range_max)
+        sensors = sensors or SensorSpec()
+        config = config or ObjectTracking()
+        self.association_distance = float(config.association_distance)
+        self.forget_steps = int(config.forget_steps)
+        self.max_sightings = int(config.max_sightings)
+        self.sensors = sensors
+        self.dt = float(sensors.dt)
         self.reset()
 
     def reset(self) -> None:
@@ -404,7 +385,7 @@ class ObjectTracker:
         if "people" in observation and "people_mask" in observation:
             people = np.asarray(observation["people"])[np.asarray(observation["people_mask"]).astype(bool), :2]
         objects = localize_objects(observation["detections"], observation["detections_mask"], observation["scan"],
-                                   self.hfov_rad, self.scan_fov_rad, self.range_max, people=people)
+                                   self.sensors, people=people)
         self.update(observation["velocity"], objects)
         return self.objects_in_robot_frame()
 

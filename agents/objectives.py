@@ -1,4 +1,6 @@
-"""Named, vectorized trajectory costs of the local planner (DESIGN section 7). All are minimized.
+"""Named, vectorized trajectory costs of the local planner. All are minimized.
+
+See docs/architecture.md, "Objectives, selection and social goals".
 
 Every objective maps a :class:`Rollout` (all sampled trajectories at once, robot frame at planning time,
 the robot at the origin facing +x) and a :class:`~usan_gym.agents.scene.Scene` to one cost per

@@ -1,6 +1,7 @@
 """Pareto Concavity Elimination Transformation (PaCcET, Yliniemi & Tumer 2014) and a weighted-sum baseline.
 
-All objectives are minimized. :func:`paccet_scores` follows DESIGN section 8 exactly:
+All objectives are minimized. :func:`paccet_scores` follows docs/architecture.md, "PaCcET and the planner",
+exactly:
 
 1. Drop objectives that are constant over the candidates.
 2. P = the non-dominated rows of X. ``p`` dominates ``x`` when ``p <= x`` in every objective and
@@ -143,7 +144,7 @@ def paccet_rank(objectives: np.ndarray, weights: np.ndarray | None = None) -> tu
 
 
 def paccet_scores(objectives: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
-    """PaCcET fitness of every candidate (lower is better; DESIGN section 8).
+    """PaCcET fitness of every candidate (lower is better; docs/architecture.md, "PaCcET and the planner").
 
     Args:
         objectives: (N, k) objective values of N candidates, lower is better, finite.

@@ -1,4 +1,4 @@
-"""Sampling local planner (DESIGN section 8): dynamic window -> exact arcs -> objectives -> PaCcET -> pick.
+"""Sampling local planner (docs/architecture.md, "PaCcET and the planner"): window -> arcs -> objectives -> rank.
 
 The planner works from a :class:`~usan_gym.agents.scene.Scene` alone (numpy and scipy, no simulator).
 One decision:
@@ -19,9 +19,9 @@ One decision:
    (desired rate ``clip(bearing / limits.dt, -omega_max, omega_max)``, clipped to the window) if that
    arc is collision-free, else it also brakes the turn (the reachable omega nearest 0).
 
-The traditional ROS base_local_planner / DWA baseline is the same planner with
-``objectives=("goal", "path", "obstacle")``, ``method="weighted_sum"`` and
-``weights=DWA_WEIGHTS`` (path 0.6, goal 0.8, obstacle 0.01), typically with
+One :class:`TrajectoryPlanner` serves both local planners: the USAN agent ranks with PaCcET
+(``method="paccet"``), the traditional ROS base_local_planner / DWA baseline (:mod:`usan_gym.agents.dwa`)
+with ``objectives=("goal", "path", "obstacle")``, ``method="weighted_sum"`` and its weights, and
 ``predict_people=False`` (people are then only what the laser sees of them).
 """
 
@@ -46,11 +46,6 @@ from usan_gym.agents.objectives import (
 from usan_gym.agents.paccet import paccet_rank, pareto_front_mask, weighted_sum_scores
 from usan_gym.agents.scene import Scene
 from usan_gym.types import RobotLimits
-
-#: ROS base_local_planner-like biases for the traditional DWA baseline.
-DWA_WEIGHTS: dict[str, float] = {"path": 0.6, "goal": 0.8, "obstacle": 0.01}
-#: The DWA baseline's objectives.
-DWA_OBJECTIVES: tuple[str, ...] = ("goal", "path", "obstacle")
 
 Method = Literal["paccet", "weighted_sum"]
 _TIE_RTOL = 1e-9
@@ -125,8 +120,8 @@ def _axis_samples(lo: float, hi: float, n: int) -> np.ndarray:
     return values
 
 
-class PaccetPlanner:
-    """Dynamic-window sampling planner ranked by PaCcET (or a weighted sum).
+class TrajectoryPlanner:
+    """Dynamic-window sampling planner; the samples are ranked by PaCcET or a weighted sum (``plan``'s ``method``).
 
     Args:
         limits: Robot velocity / acceleration limits (shared with the env).

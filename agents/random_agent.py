@@ -6,8 +6,10 @@ from typing import Any
 
 import numpy as np
 
+from usan_gym.agent import BaseAgent
 
-class RandomAgent:
+
+class RandomAgent(BaseAgent):
     """Samples actions uniformly from [-1, 1]^2 with its own seeded generator.
 
     Args:

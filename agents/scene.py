@@ -10,15 +10,17 @@ from typing import NamedTuple
 
 import numpy as np
 
-from usan_gym.geometry import wrap_angle
+from usan_gym.geometry import scan_angles, wrap_angle
 
 #: Number of Hough axis angles in [0, pi) (2 deg apart) and the offset bin [m] of :func:`estimate_corridor`.
 _HOUGH_ANGLES = 90
 _HOUGH_BIN = 0.05
 
 
-class Corridor(NamedTuple):
-    """A corridor estimated from two parallel walls, in the robot frame at planning time.
+class CorridorEstimate(NamedTuple):
+    """A corridor estimated from two parallel walls of the scan, in the robot frame at planning time.
+
+    Not the ground-truth corridor the env builds (:mod:`usan_gym.envs.layout`): this is what the laser shows.
 
     Attributes:
         offset: Signed lateral distance [m] of the robot from the corridor centre line, positive when
@@ -33,8 +35,10 @@ class Corridor(NamedTuple):
     width: float
 
 
-class Group(NamedTuple):
-    """An O-space: a group's circle in the robot frame.
+class PerceivedGroup(NamedTuple):
+    """An O-space as the robot perceives it: a tracked group's circle in the robot frame.
+
+    Not the ground-truth group the env places (:mod:`usan_gym.envs.layout`): this is what the tracker shows.
 
     Attributes:
         center: (2,) centre [m].
@@ -79,8 +83,8 @@ class Scene:
         social_goal: Optional (3,) social goal pose x [m], y [m], yaw [rad] (a slot on a group's circle,
             the tail of a queue).
         activity_zones: (4, 2) polygons [m] that should not be entered (person-object zones).
-        corridor: Optional corridor estimate (see :class:`Corridor`).
-        groups: O-spaces (see :class:`Group`).
+        corridor: Optional corridor estimate (see :class:`CorridorEstimate`).
+        groups: O-spaces (see :class:`PerceivedGroup`).
     """
 
     scan_points: np.ndarray
@@ -90,8 +94,8 @@ class Scene:
     goal_yaw: float | None = None
     social_goal: np.ndarray | None = None
     activity_zones: list[np.ndarray] = field(default_factory=list)
-    corridor: Corridor | None = None
-    groups: list[Group] = field(default_factory=list)
+    corridor: CorridorEstimate | None = None
+    groups: list[PerceivedGroup] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.scan_points = _points(self.scan_points, "scan_points")
@@ -117,37 +121,29 @@ class Scene:
             c = _vector(tuple(self.corridor), "corridor", 3)
             if c[2] <= 0:
                 raise ValueError(f"Scene.corridor width must be positive, got {c[2]}")
-            self.corridor = Corridor(float(c[0]), float(c[1]), float(c[2]))
+            self.corridor = CorridorEstimate(float(c[0]), float(c[1]), float(c[2]))
         groups = []
         for g in self.groups:
             center, radius = g
             r = float(_vector(radius, "groups[i].radius", 1)[0])
             if r <= 0:
                 raise ValueError(f"Scene.groups radius must be positive, got {r}")
-            groups.append(Group(_vector(center, "groups[i].center", 2), r))
+            groups.append(PerceivedGroup(_vector(center, "groups[i].center", 2), r))
         self.groups = groups
 
 
-def scan_angles(n_beams: int, fov_rad: float) -> np.ndarray:
-    """Beam angles [rad] of a scan, counter-clockwise from ``-fov/2`` to ``+fov/2`` inclusive."""
-    if n_beams < 1:
-        raise ValueError(f"a scan needs at least one beam, got {n_beams}")
-    if n_beams == 1:
-        return np.zeros(1)
-    return np.linspace(-0.5 * fov_rad, 0.5 * fov_rad, n_beams)
-
-
-def scan_to_points(scan: np.ndarray, fov_rad: float = np.deg2rad(270.0), range_max: float = 10.0,
-                   max_range_fraction: float = 0.999) -> np.ndarray:
+def scan_to_points(scan: np.ndarray, fov_rad: float, range_max: float, max_range_fraction: float = 0.999
+                   ) -> np.ndarray:
     """Laser ranges -> robot-frame points, dropping max-range (no-hit) returns.
 
-    Beam ``i`` of ``N`` has angle ``a_i = -fov/2 + i fov / (N - 1)``; its point is ``r_i (cos a_i, sin a_i)``.
+    Beam ``i`` of ``N`` has angle ``a_i = -fov/2 + i fov / (N - 1)`` (:func:`usan_gym.geometry.scan_angles`);
+    its point is ``r_i (cos a_i, sin a_i)``.
     Returns with ``r >= max_range_fraction * range_max``, ``r <= 0`` or non-finite are dropped.
 
     Args:
         scan: (N,) ranges [m], counter-clockwise.
-        fov_rad: Field of view [rad].
-        range_max: Maximum range [m].
+        fov_rad: Field of view [rad] (``SensorSpec.scan_fov``).
+        range_max: Maximum range [m] (``SensorSpec.scan_range``).
         max_range_fraction: Returns at or beyond this fraction of ``range_max`` count as no hit.
 
     Returns:
@@ -229,7 +225,7 @@ def _refine(points: np.ndarray, angle: float, rho_left: float, rho_right: float,
 
 def estimate_corridor(scan_points: np.ndarray, goal: np.ndarray | None = None, min_width: float = 1.5,
                       max_width: float = 4.0, min_points: int = 10, inlier: float = 0.1,
-                      separation_rad: float = np.deg2rad(20.0), max_rms: float = 0.04) -> Corridor | None:
+                      separation_rad: float = np.deg2rad(20.0), max_rms: float = 0.04) -> CorridorEstimate | None:
     """Fit two parallel walls, one on each side of the robot, and return the corridor they bound.
 
     Method (vectorized Hough transform, then least squares):
@@ -258,7 +254,7 @@ def estimate_corridor(scan_points: np.ndarray, goal: np.ndarray | None = None, m
         max_rms: Largest RMS distance [m] of the inliers to the fitted walls.
 
     Returns:
-        The :class:`Corridor`, or None when there are no two parallel walls ``min_width``-``max_width``
+        The :class:`CorridorEstimate`, or None when there are no two parallel walls ``min_width``-``max_width``
         apart around the robot.
     """
     points = _points(scan_points, "scan_points")
@@ -289,4 +285,4 @@ def estimate_corridor(scan_points: np.ndarray, goal: np.ndarray | None = None, m
     offset = -0.5 * (r_left + r_right)
     if np.cos(theta - bearing) < 0:  # flip the axis: left and right swap, offsets change sign
         theta, offset = theta - np.pi, -offset
-    return Corridor(float(offset), float(wrap_angle(theta)), float(width))
+    return CorridorEstimate(float(offset), float(wrap_angle(theta)), float(width))

@@ -1,176 +1,77 @@
-"""Objective selection: sensed context -> the planner's cardinal objectives (DESIGN section 7).
+"""Objective selection (docs/architecture.md, "Objectives, selection and social goals") and the config loader.
 
-The table lives in ``usan_gym/configs/agents/usan.yaml``; :func:`load_selector_config` validates it
-strictly (unknown keys, unknown contexts and objective names not in the planner's registry are
-errors naming the field and the file).
+:func:`load_selector_config` reads ``usan_gym/configs/agents/usan.yaml`` into a
+:class:`~usan_gym.agents.usan_config.UsanConfig` (strict pydantic, :mod:`usan_gym.config`: unknown keys,
+wrong types and non-positive values name the dotted field and the file), then checks the context and
+objective names against the planner's registry (:func:`usan_gym.config.field_error`, same form).
+:class:`ObjectiveSelector` turns the sensed contexts into the planner's cardinal objectives.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Iterable
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from usan_gym.agents.objectives import OBJECTIVES
+from usan_gym.agents.usan_config import UsanConfig
+from usan_gym.config import field_error, load_yaml_file, read_yaml, validate
 from usan_gym.types import Context
 
-_TOP_KEYS = {"always", "contexts", "activity_zone", "weights", "thresholds", "perception"}
+#: How errors name the shipped table.
+SHIPPED_SOURCE = "usan_gym/configs/agents/usan.yaml"
 
 
-@dataclass(frozen=True)
-class Thresholds:
-    """Confidence thresholds and geometry of the selector.
-
-    Attributes:
-        visual_confidence: Smoothed CNN probability needed to trust the visual context.
-        formation_confidence: SVM confidence needed to add a group context.
-        min_group_size: Tracked people clustered together before the SVM is asked.
-        group_link_distance: Single-linkage distance for grouping tracked people [m].
-        join_goal_distance: A group/queue whose centre/tail lies within this of the goal is joined [m].
-        fallback_hold: Control steps a room context (art gallery, hallway, vending machine) is kept while
-            the perceived context says "other" (or is not confident), before the selector falls back to
-            the default objectives (1 = at once). Entering a room context is never delayed.
-    """
-
-    visual_confidence: float = 0.55
-    formation_confidence: float = 0.7
-    min_group_size: int = 3
-    group_link_distance: float = 2.0
-    join_goal_distance: float = 2.0
-    fallback_hold: int = 1
-
-
-@dataclass(frozen=True)
-class PerceptionRates:
-    """How often perception runs.
-
-    Attributes:
-        cnn_every: Run the CNN every N control steps (the context changes slowly).
-        smoothing_window: Rolling-mean window over the CNN's class probabilities [frames].
-        label_hold: CNN frames a new leading class must persist before the visual context switches.
-    """
-
-    cnn_every: int = 2
-    smoothing_window: int = 5
-    label_hold: int = 1
-
-
-@dataclass(frozen=True)
-class SelectorConfig:
-    """The validated objective table."""
-
-    always: tuple[str, ...]
-    contexts: dict[Context, tuple[str, ...]]
-    activity_zone: tuple[str, ...] = ()  # added while an activity zone is sensed, whatever the room
-    weights: dict[Context | None, dict[str, float]] = field(default_factory=dict)  # None: the default row
-    thresholds: Thresholds = field(default_factory=Thresholds)
-    perception: PerceptionRates = field(default_factory=PerceptionRates)
-
-
-def _fail(source: str, where: str, message: str) -> ValueError:
-    return ValueError(f"{source}: field '{where}': {message}")
-
-
-def _names(value: Any, known: Iterable[str], source: str, where: str) -> tuple[str, ...]:
-    known = set(known)
-    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-        raise _fail(source, where, f"must be a list of objective names, got {value!r}")
-    bad = [v for v in value if v not in known]
+def _check_names(names: Iterable[str], known: set[str], source: str, where: str) -> None:
+    bad = [n for n in names if n not in known]
     if bad:
-        raise _fail(source, where, f"unknown objectives {bad} (known: {sorted(known)})")
-    return tuple(value)
+        raise field_error(source, where, f"unknown objectives {bad} (known: {sorted(known)})")
 
 
-def _context(key: Any, source: str, where: str) -> Context:
-    try:
-        return Context(key)
-    except ValueError:
-        raise _fail(source, where, f"unknown context {key!r} (known: {[c.value for c in Context]})") from None
-
-
-def _dataclass_section(cls: type, data: Any, source: str, where: str) -> Any:
-    if data is None:
-        return cls()
-    if not isinstance(data, Mapping):
-        raise _fail(source, where, "must be a mapping")
-    fields = cls.__dataclass_fields__
-    unknown = sorted(set(data) - set(fields))
-    if unknown:
-        raise _fail(source, f"{where}.{unknown[0]}", f"unknown key (allowed: {sorted(fields)})")
-    values = {}
-    for key, value in data.items():
-        want = int if fields[key].type in ("int", int) else float
-        wrong_type = isinstance(value, bool) or not isinstance(value, (int, float))
-        if wrong_type or (want is int and not isinstance(value, int)):
-            kind = "an integer" if want is int else "a number"
-            raise _fail(source, f"{where}.{key}", f"must be {kind}, got {value!r}")
-        if value <= 0:
-            raise _fail(source, f"{where}.{key}", f"must be positive, got {value!r}")
-        values[key] = want(value)
-    return cls(**values)
+def _check_context(key: str, source: str, where: str) -> None:
+    if key not in {c.value for c in Context}:
+        raise field_error(source, where, f"unknown context {key!r} (known: {[c.value for c in Context]})")
 
 
 def selector_config_from_mapping(data: Any, known_objectives: Iterable[str],
-                                 source: str = "<mapping>") -> SelectorConfig:
-    """Validate a parsed objective table.
+                                 source: str = "<mapping>") -> UsanConfig:
+    """Validate a parsed ``usan.yaml``: the model, then the context and objective names.
 
     Raises:
-        ValueError: Naming the field and ``source``.
+        ConfigError: A ValueError naming the field and ``source``.
     """
-    known = tuple(known_objectives)
-    if not isinstance(data, Mapping):
-        raise _fail(source, "<root>", "must be a mapping")
-    unknown = sorted(set(data) - _TOP_KEYS)
-    if unknown:
-        raise _fail(source, unknown[0], f"unknown key (allowed: {sorted(_TOP_KEYS)})")
-    always = _names(data.get("always", []), known, source, "always")
-    activity_zone = _names(data.get("activity_zone", []), known, source, "activity_zone")
-    raw_contexts = data.get("contexts")
-    if not isinstance(raw_contexts, Mapping):
-        raise _fail(source, "contexts", "must map every context to a list of objectives")
-    contexts = {_context(k, source, f"contexts.{k}"): _names(v, known, source, f"contexts.{k}")
-                for k, v in raw_contexts.items()}
-    missing = [c.value for c in Context if c not in contexts]
+    config = validate(UsanConfig, data, source)
+    known = set(known_objectives)
+    _check_names(config.always, known, source, "always")
+    _check_names(config.activity_zone, known, source, "activity_zone")
+    for key, names in config.contexts.items():
+        _check_context(key, source, f"contexts.{key}")
+        _check_names(names, known, source, f"contexts.{key}")
+    missing = [c.value for c in Context if c.value not in config.contexts]
     if missing:
-        raise _fail(source, "contexts", f"missing contexts {missing}")
-    weights: dict[Context | None, dict[str, float]] = {}
-    for key, table in (data.get("weights") or {}).items():
-        ctx = None if key == "default" else _context(key, source, f"weights.{key}")
-        if not isinstance(table, Mapping):
-            raise _fail(source, f"weights.{key}", "must map objective names to weights")
-        _names(list(table), known, source, f"weights.{key}")
-        for name, w in table.items():
-            if isinstance(w, bool) or not isinstance(w, (int, float)) or not w > 0:
-                raise _fail(source, f"weights.{key}.{name}", f"must be a positive number, got {w!r}")
-        weights[ctx] = {str(k): float(v) for k, v in table.items()}
-    return SelectorConfig(
-        always=always, contexts=contexts, activity_zone=activity_zone, weights=weights,
-        thresholds=_dataclass_section(Thresholds, data.get("thresholds"), source, "thresholds"),
-        perception=_dataclass_section(PerceptionRates, data.get("perception"), source, "perception"),
-    )
+        raise field_error(source, "contexts", f"missing contexts {missing}")
+    for key, table in config.weights.items():
+        if key != "default":
+            _check_context(key, source, f"weights.{key}")
+        _check_names(table, known, source, f"weights.{key}")
+    return config
 
 
-def load_selector_config(path: str | Path | None = None) -> SelectorConfig:
+def load_selector_config(path: str | Path | None = None) -> UsanConfig:
     """Load the shipped table (``usan_gym/configs/agents/usan.yaml``) or a YAML file."""
     if path is None:
-        source = "usan_gym/configs/agents/usan.yaml"
         text = resources.files("usan_gym.configs.agents").joinpath("usan.yaml").read_text()
+        data, source = read_yaml(text, SHIPPED_SOURCE), SHIPPED_SOURCE
     else:
-        source, text = str(path), Path(path).read_text()
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ValueError(f"{source}: not valid YAML: {err}") from None
+        data, source = load_yaml_file(path)
     return selector_config_from_mapping(data, OBJECTIVES, source)
 
 
 @dataclass(frozen=True)
 class Selection:
-    """The objectives chosen for one control cycle.
+    """The objectives chosen for one control cycle (the selection stage's output).
 
     Attributes:
         visual_context: The visual context used (after the confidence fallback).
@@ -186,7 +87,7 @@ class Selection:
 
 
 class ObjectiveSelector:
-    """Context -> cardinal objectives, from a :class:`SelectorConfig`.
+    """Context -> cardinal objectives, from a :class:`UsanConfig`.
 
     The visual context's objectives are always on; a sensed group (queue or O-formation) adds its
     own, and so does a sensed activity zone (a tracked person attending a tracked artwork or machine:
@@ -199,7 +100,7 @@ class ObjectiveSelector:
     of "other" before it falls back; the selector is stateful and :meth:`reset` starts an episode.
     """
 
-    def __init__(self, config: SelectorConfig | None = None, all_objectives: bool = False) -> None:
+    def __init__(self, config: UsanConfig | None = None, all_objectives: bool = False) -> None:
         self.config = config or load_selector_config()
         self.all_objectives = all_objectives
         self.reset()
@@ -236,16 +137,15 @@ class ObjectiveSelector:
         visual = self._held_visual(visual, visual_confidence >= cfg.thresholds.visual_confidence)
         contexts = [visual] + ([group] if group is not None else [])
         if self.all_objectives:
-            names = list(cfg.always) + [n for ctx in cfg.contexts.values() for n in ctx]
+            names = list(cfg.always) + [n for row in cfg.contexts.values() for n in row]
         else:
-            names = list(cfg.always) + [n for ctx in contexts for n in cfg.contexts[ctx]]
+            names = list(cfg.always) + [n for ctx in contexts for n in cfg.context_objectives(ctx)]
             if has_activity_zone:
                 names += list(cfg.activity_zone)
         if not has_social_goal:
             names = [n for n in names if n != "social_goal"]
         objectives = tuple(dict.fromkeys(names))
         weights = {n: 1.0 for n in objectives}
-        weights.update({k: v for k, v in cfg.weights.get(None, {}).items() if k in weights})
-        for ctx in contexts:
-            weights.update({k: v for k, v in cfg.weights.get(ctx, {}).items() if k in weights})
+        for row in (None, *contexts):
+            weights.update({k: v for k, v in cfg.context_weights(row).items() if k in weights})
         return Selection(visual, group, objectives, weights)

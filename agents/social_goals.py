@@ -1,12 +1,22 @@
-"""Social goals from the geometry of a group (DESIGN section 7): where to stand to join it.
+"""Social goals (docs/architecture.md, "Objectives, selection and social goals"): where to stand to join a group.
 
-Positions are in any common 2D frame (the planner uses the robot frame, robot at the origin); the
-returned pose is ``(x [m], y [m], yaw [rad])`` in the same frame.
+Two layers. The geometry: :func:`group_join_pose` (a free slot on an O-formation's circle) and
+:func:`queue_join_point` (one spacing behind a queue's tail), in any common 2D frame (the planner uses the
+robot frame, robot at the origin), returning ``(x [m], y [m], yaw [rad])`` in that frame. The stage of the
+USAN agent: :func:`join_goal` picks the one to pursue from the perceived group and the goal, and
+:class:`SocialGoalFilter` holds it steady in the odometry frame; :class:`SocialGoals` is the two together,
+its output a :class:`SocialGoal`.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+
+from usan_gym.agents.usan_config import SocialGoalFilterConfig
+from usan_gym.geometry import frame_to_world, world_to_frame, wrap_angle
+from usan_gym.types import Context
 
 #: Gaps (or ends) within this tolerance count as equal and the one nearest the robot wins [rad or m].
 _TIE = 1e-6
@@ -118,3 +128,105 @@ def queue_join_point(member_positions: np.ndarray, service_point: np.ndarray | N
     spacing = max(float(steps.mean()), float(min_spacing))
     goal = ordered[-1] + spacing * axis
     return float(goal[0]), float(goal[1]), float(np.arctan2(-axis[1], -axis[0]))
+
+
+def join_goal(group: Context | None, members: np.ndarray | None, goal: np.ndarray,
+              join_goal_distance: float) -> np.ndarray | None:
+    """This step's social goal (3,) in the robot frame, or None: the group is joined when the goal is at it.
+
+    An O-formation whose centre lies within ``join_goal_distance`` [m] of the goal: its free slot
+    (:func:`group_join_pose`). A queue with a member within that distance of the goal (the goal is its
+    service point): its tail (:func:`queue_join_point`, the goal as service point).
+    """
+    if members is None:
+        return None
+    if group is Context.O_FORMATION and np.linalg.norm(goal - members.mean(axis=0)) <= join_goal_distance:
+        return np.asarray(group_join_pose(members), dtype=np.float64)
+    if group is Context.QUEUE and np.min(np.linalg.norm(members - goal, axis=1)) <= join_goal_distance:
+        return np.asarray(queue_join_point(members, goal), dtype=np.float64)
+    return None
+
+
+class SocialGoalFilter:
+    """Holds a social goal steady in the odometry frame against tracker flicker.
+
+    A group seen partly (a missed member, an occlusion) gives a goal that jumps. New estimates within
+    ``jump`` of the held goal are blended in (exponential average, rate ``alpha``); a jump is accepted
+    only after ``confirm`` consecutive estimates agree on it. Without an estimate the goal is held, for
+    at most ``missing`` updates in a row: a queue that has dissolved (everyone served) must not keep
+    the robot waiting at its old tail.
+
+    Args:
+        config: ``usan.yaml``'s ``social_goal_filter`` section (default: the shipped values).
+    """
+
+    def __init__(self, config: SocialGoalFilterConfig | None = None) -> None:
+        self.config = config or SocialGoalFilterConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the goal (a new episode)."""
+        self.goal: np.ndarray | None = None  # (x, y, yaw) in the odometry frame
+        self._pending: np.ndarray | None = None
+        self._count = 0
+        self._missing = 0
+
+    def update(self, estimate: np.ndarray | None, odom: np.ndarray) -> np.ndarray | None:
+        """Blend ``estimate`` (robot frame, or None) in; return the held goal in the robot frame."""
+        cfg = self.config
+        self._missing = 0 if estimate is not None else self._missing + 1
+        if self._missing >= cfg.missing:
+            self.reset()
+        if estimate is not None:
+            new = np.array([*frame_to_world(estimate[:2], odom), float(wrap_angle(estimate[2] + odom[2]))])
+            if self.goal is None:
+                self.goal = new
+            elif np.linalg.norm(new[:2] - self.goal[:2]) < cfg.jump:
+                self._pending, self._count = None, 0
+                self.goal[:2] += cfg.alpha * (new[:2] - self.goal[:2])
+                self.goal[2] = float(wrap_angle(self.goal[2] + cfg.alpha * wrap_angle(new[2] - self.goal[2])))
+            else:
+                same = self._pending is not None and np.linalg.norm(new[:2] - self._pending[:2]) < cfg.jump / 2
+                self._pending, self._count = new, (self._count + 1 if same else 1)
+                if self._count >= cfg.confirm:
+                    self.goal, self._pending, self._count = new, None, 0
+        if self.goal is None:
+            return None
+        local = world_to_frame(self.goal[:2], odom)
+        return np.array([local[0], local[1], float(wrap_angle(self.goal[2] - odom[2]))])
+
+
+@dataclass(frozen=True)
+class SocialGoal:
+    """The social goal stage's output for one step (robot frame).
+
+    Attributes:
+        estimate: This step's join goal (3,) x [m], y [m], yaw [rad] from the geometry, or None.
+        pose: The goal pursued (3,) after :class:`SocialGoalFilter`, or None: no social goal.
+    """
+
+    estimate: np.ndarray | None
+    pose: np.ndarray | None
+
+
+class SocialGoals:
+    """The social goal stage: :func:`join_goal` through a :class:`SocialGoalFilter`.
+
+    Args:
+        join_goal_distance: See :func:`join_goal` [m].
+        config: The filter's constants.
+    """
+
+    def __init__(self, join_goal_distance: float, config: SocialGoalFilterConfig | None = None) -> None:
+        self.join_goal_distance = float(join_goal_distance)
+        self.filter = SocialGoalFilter(config)
+
+    def reset(self) -> None:
+        """Forget the held goal (a new episode)."""
+        self.filter.reset()
+
+    def update(self, group: Context | None, members: np.ndarray | None, goal: np.ndarray,
+               odom: np.ndarray) -> SocialGoal:
+        """This step's social goal from the perceived group (robot frame) and the odometry pose (3,)."""
+        estimate = join_goal(group, members, goal, self.join_goal_distance)
+        return SocialGoal(estimate, self.filter.update(estimate, odom))

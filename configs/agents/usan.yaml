@@ -1,4 +1,7 @@
-# USAN objective selection (DESIGN section 7): context -> cardinal objectives.
+# The USAN agent's configuration (docs/architecture.md, "Objectives, selection and social goals"):
+# objective selection (context -> cardinal objectives), then one section of tuning constants per stage.
+# Validated by usan_gym.agents.usan_config (strict: unknown keys and wrong types name the field and this file).
+# Only `contexts` is required; a tuning section or key left out takes the value written here.
 # `always` objectives are on in every context (reaching the goal, following the path, avoiding
 # collisions); each context adds its cardinal objectives. Names are checked against the planner's
 # objective registry when this file is loaded.
@@ -10,9 +13,9 @@ contexts:
   queue: [personal_space, social_goal]
   vending_machine: [personal_space, activity_space]
   other: [personal_space]   # the paper's "sub-optimal traditional behaviour": goal, obstacles, personal space
-# A sensed activity zone (a tracked person within 3.2 m of a tracked artwork / vending machine) adds
-# these, whatever the room's label: like a sensed group, it is geometry the robot sees, and a frame of
-# the room read as "other" or "hallway" does not remove the spectator.
+# A sensed activity zone (a tracked person within `zones.attending_distance` of a tracked artwork or vending
+# machine) adds these, whatever the room's label: like a sensed group, it is geometry the robot sees, and
+# a frame of the room read as "other" or "hallway" does not remove the spectator.
 activity_zone: [activity_space]
 # PaCcET weights: `default` for every context, then per context. With one trajectory picked per
 # cycle, PaCcET scores every Pareto-front point as a weighted mean of the weights (the front is mapped
@@ -29,9 +32,42 @@ thresholds:
   min_group_size: 3          # tracked people clustered together before the SVM is asked
   group_link_distance: 2.0   # [m] single-linkage distance (agents/formation.py LINK_DISTANCE: 1.6 split 3-person groups)
   join_goal_distance: 2.0    # [m] the goal lies within this of a group/queue: join it (social goal)
-  fallback_hold: 20         # control steps (2 s) a room context is kept while perception says "other"
+  fallback_hold: 20          # control steps (2 s) a room context is kept while perception says "other"
 perception:
   cnn_every: 2               # run the CNN every N control steps (context changes slowly)
   smoothing_window: 5        # rolling mean of the CNN's class probabilities [frames]
   label_hold: 1              # CNN frames a new room label must lead before the context switches (1 = off;
                              # 3 cut zone time on seeds 10-12 but timed out once in VendingMachine on 1000-1002)
+zones:                       # activity zones (perception)
+  attending_distance: 3.2    # [m] a person within this of a tracked artwork / vending machine attends to it
+  object_half_width: 0.7     # [m] half width of the zone's trapezoid at the object
+  person_half_width: 0.45    # [m] half width of the zone's trapezoid at the person
+object_tracker:              # artworks / vending machines kept in the odometry frame (perception)
+  association_distance: 0.7  # [m] gate for matching a sighting to an estimate of the same class
+  forget_steps: 50           # control steps an estimate survives unseen
+  max_sightings: 30          # cap of the running mean's count (about the last N sightings count)
+social_goal_filter:          # holds the social goal steady in the odometry frame against tracker flicker
+  alpha: 0.3                 # exponential-average rate of an estimate within `jump` of the held goal, (0, 1]
+  jump: 0.8                  # [m] farther than this from the held goal, an estimate is a jump
+  confirm: 5                 # consecutive agreeing estimates (within jump / 2) that accept a jump
+  missing: 50                # control steps without an estimate before the goal is forgotten (a dissolved queue)
+route:                       # route-level detours, checked before the local planner (it sees 1.7 s ahead)
+  detour_clearance: 1.2      # [m] detours pass this far beyond a person / a group's circle / a queue's end
+  detour_samples: 50         # points along the straight route tested against an activity zone
+  detour_reached: 0.5        # [m] a detour point this close is reached: the route goes on to the goal
+  standing_speed: 0.2        # [m/s] a tracked person slower than this stands
+  standing_pass: 0.9         # [m] a route passing a standing person closer than this goes round them,
+  standing_goal: 1.0         # [m] unless the goal lies within this of them
+  half_width: 0.4            # [m] half width of the route's corridor that scan points (legs left out) block
+  lookahead: 2.0             # [m] length of the route checked against the scan
+  gap_free: 1.5              # [m] free length a heading needs to be the way round; the waypoint's distance
+  gap_headings: 72           # headings tried round the robot (72: 5 degrees apart)
+  leg_radius: 0.45           # [m] scan points this close to a tracked person are that person's legs
+approach:                    # the approach to a social goal (a group's free slot, a queue's tail)
+  stage_distance: 1.0        # [m] staging point this far out along the goal's facing direction, reached first
+  stage_radius: 0.45         # [m] the staging point is reached within this distance
+  arrival_radius: 0.3        # [m] within this of the social goal: stop and turn to its heading
+  arrival_turn_gain: 2.0     # [1/s] turn rate per radian of heading error in that final turn
+  stall_speed: 0.05          # [m/s] a control step slower than this towards a social goal is stalled
+  stall_steps: 20            # stalled steps in a row that start an escape
+  escape_steps: 20           # escape steps: the social goal's final heading is dropped (a plain point)

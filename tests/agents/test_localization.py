@@ -1,15 +1,17 @@
 import numpy as np
 import pytest
 
+from usan_gym.agent import SensorSpec
 from usan_gym.agents.localization import (
     ObjectTracker,
-    beam_angles,
     column_to_bearing,
     integrate_odometry,
     laser_range_at,
     localize_objects,
     mask_people_beams,
 )
+from usan_gym.agents.usan_config import ObjectTracking
+from usan_gym.geometry import scan_angles
 
 FOV = np.radians(270.0)
 HFOV = np.radians(60.0)
@@ -18,7 +20,7 @@ N = 271
 
 def wall_scan(distance: float = 3.0) -> np.ndarray:
     """A flat wall at x = distance in front of the laser; no return elsewhere (10 m)."""
-    a = beam_angles(N, FOV)
+    a = scan_angles(N, FOV)
     with np.errstate(divide="ignore"):
         r = np.where(np.cos(a) > 0.2, distance / np.cos(a), 10.0)
     return np.minimum(r, 10.0)
@@ -50,8 +52,8 @@ def test_laser_range_is_a_median_that_ignores_max_range():
 @pytest.mark.parametrize("bearing", [0.0, 0.3, -0.45])
 def test_localize_a_flat_wall_point(bearing):
     # With the camera 0.1 m ahead of the laser, the ray from (0.1, 0) at `bearing` meets x = 3.
-    objs = localize_objects(detection_at(bearing), np.array([1]), wall_scan(3.0), HFOV, FOV, 10.0,
-                            principal_u=0.5)
+    objs = localize_objects(detection_at(bearing), np.array([1]), wall_scan(3.0),
+                            SensorSpec(scan_fov=FOV, scan_range=10.0, camera_hfov=HFOV), principal_u=0.5)
     assert len(objs) == 1
     name, point, score = objs[0]
     expected = np.array([3.0, (3.0 - 0.1) * np.tan(bearing)])
@@ -94,7 +96,7 @@ def test_odometry_integration_is_exact_for_arcs():
 
 
 def test_tracker_keeps_a_static_object_while_driving_and_forgets_it():
-    tracker = ObjectTracker(forget_steps=5)
+    tracker = ObjectTracker(config=ObjectTracking(forget_steps=5))
     world_obj = np.array([4.0, 1.0])
     pose = np.zeros(3)
     rng = np.random.default_rng(0)

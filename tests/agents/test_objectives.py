@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from usan_gym.agent import SensorSpec
 from usan_gym.agents.objectives import (
     OBJECTIVES,
     ObjectiveParams,
@@ -9,9 +10,16 @@ from usan_gym.agents.objectives import (
     scan_clearance,
     validate_objective_names,
 )
-from usan_gym.agents.scene import Corridor, Group, Scene, estimate_corridor, scan_angles, scan_to_points
+from usan_gym.agents.scene import CorridorEstimate, PerceivedGroup, Scene, estimate_corridor, scan_to_points
+from usan_gym.geometry import scan_angles
 
 P = ObjectiveParams()
+SENSORS = SensorSpec()
+
+
+def points_of(scan):
+    """The robot's scan as points (270 deg, 10 m)."""
+    return scan_to_points(scan, SENSORS.scan_fov, SENSORS.scan_range)
 
 
 def rollout_of(poses, dt=0.1):
@@ -70,7 +78,7 @@ def test_scene_validation():
     with pytest.raises(ValueError):
         Scene(scan_points=[], goal=[1.0, 0.0], corridor=(0.0, 0.0, -1.0))
     s = Scene(scan_points=[], goal=[1, 0], corridor=(0.1, 0.2, 2.0), groups=[((1, 1), 0.5)])
-    assert isinstance(s.corridor, Corridor) and isinstance(s.groups[0], Group)
+    assert isinstance(s.corridor, CorridorEstimate) and isinstance(s.groups[0], PerceivedGroup)
 
 
 def test_scan_to_points_drops_max_range():
@@ -86,13 +94,13 @@ def test_estimate_corridor_off_centre_and_rotated(phi, offset):
     rng = np.random.default_rng(0)
     scan = raycast(corridor_lines(width, offset, phi)) + rng.normal(0, 0.01, 271)
     goal = 6.0 * np.array([np.cos(phi), np.sin(phi)])
-    c = estimate_corridor(scan_to_points(scan), goal)
+    c = estimate_corridor(points_of(scan), goal)
     assert c is not None
     assert c.width == pytest.approx(width, abs=0.03)
     assert c.offset == pytest.approx(offset, abs=0.03)
     assert abs(np.angle(np.exp(1j * (c.direction - phi)))) < np.deg2rad(1.5)
     # goal behind: the axis flips and so does the offset (left/right swap)
-    c2 = estimate_corridor(scan_to_points(scan), -goal)
+    c2 = estimate_corridor(points_of(scan), -goal)
     assert c2.offset == pytest.approx(-offset, abs=0.03)
     assert abs(np.angle(np.exp(1j * (c2.direction - phi - np.pi)))) < np.deg2rad(1.5)
 
@@ -100,11 +108,11 @@ def test_estimate_corridor_off_centre_and_rotated(phi, offset):
 def test_estimate_corridor_ignores_a_person_and_picks_goal_axis():
     lines = corridor_lines(2.0, 0.2, 0.0)
     scan = raycast(lines, circles=[((2.5, 0.3), 0.12), ((2.5, 0.6), 0.12)])
-    c = estimate_corridor(scan_to_points(scan), np.array([5.0, 0.0]))
+    c = estimate_corridor(points_of(scan), np.array([5.0, 0.0]))
     assert c is not None and c.width == pytest.approx(2.0, abs=0.03) and c.offset == pytest.approx(0.2, abs=0.03)
     # a crossing: walls 2.0 m apart along x and 3.0 m apart along y; the goal picks the axis
-    pts = scan_to_points(raycast(lines))
-    pts_y = scan_to_points(raycast(corridor_lines(3.0, 0.0, np.pi / 2)))
+    pts = points_of(raycast(lines))
+    pts_y = points_of(raycast(corridor_lines(3.0, 0.0, np.pi / 2)))
     both = np.concatenate([pts[np.abs(pts[:, 0]) > 1.6], pts_y[np.abs(pts_y[:, 1]) > 1.1]])
     cy = estimate_corridor(both, np.array([0.0, 5.0]))
     assert cy is not None and cy.width == pytest.approx(3.0, abs=0.05)
@@ -115,9 +123,9 @@ def test_estimate_corridor_none():
     goal = np.array([5.0, 0.0])
     assert estimate_corridor(np.zeros((0, 2)), goal) is None
     one_wall = [corridor_lines(2.0, 0.0, 0.0)[0]]
-    assert estimate_corridor(scan_to_points(raycast(one_wall)), goal) is None
-    assert estimate_corridor(scan_to_points(raycast(corridor_lines(6.0, 0.0, 0.0))), goal) is None
-    assert estimate_corridor(scan_to_points(raycast(corridor_lines(1.0, 0.0, 0.0))), goal) is None
+    assert estimate_corridor(points_of(raycast(one_wall)), goal) is None
+    assert estimate_corridor(points_of(raycast(corridor_lines(6.0, 0.0, 0.0))), goal) is None
+    assert estimate_corridor(points_of(raycast(corridor_lines(1.0, 0.0, 0.0))), goal) is None
     rng = np.random.default_rng(2)
     clutter = rng.uniform(-5, 5, (200, 2))
     assert estimate_corridor(clutter, goal) is None
@@ -236,17 +244,17 @@ def test_activity_space_time():
 
 def test_right_side_cost():
     obj = OBJECTIVES["right_side"]
-    scene = Scene(scan_points=[], goal=[3, 0], corridor=Corridor(0.0, 0.0, 2.0))
+    scene = Scene(scan_points=[], goal=[3, 0], corridor=CorridorEstimate(0.0, 0.0, 2.0))
     ro = rollout_of(still([[1.0, -0.5], [1.0, 0.0], [1.0, -0.8], [1.0, 0.5]], steps=3))
     np.testing.assert_allclose(obj(ro, scene), [0.0, 0.5, 0.0, 1.0], atol=1e-12)
     # robot 0.3 m left of centre, corridor axis along +y of the robot frame: lateral = 0.3 - x
-    scene = Scene(scan_points=[], goal=[0, 3], corridor=Corridor(0.3, np.pi / 2, 2.0))
+    scene = Scene(scan_points=[], goal=[0, 3], corridor=CorridorEstimate(0.3, np.pi / 2, 2.0))
     ro = rollout_of(still([[0.0, 1.0], [0.8, 1.0]], steps=2))
     np.testing.assert_allclose(obj(ro, scene), [0.8, 0.0], atol=1e-12)
 
 
 def test_o_space_cost():
-    scene = Scene(scan_points=[], goal=[3, 0], groups=[Group(np.array([2.0, 0.0]), 1.0)])
+    scene = Scene(scan_points=[], goal=[3, 0], groups=[PerceivedGroup(np.array([2.0, 0.0]), 1.0)])
     ro = rollout_of(still([[2.0, 0.0], [1.0, 0.0], [1.5, 0.0], [0.0, 0.0]], steps=10))
     tau = P.o_space_tolerance
     np.testing.assert_allclose(OBJECTIVES["o_space"](ro, scene), [1.0 - tau, 0.0, 0.5 - tau, 0.0], atol=1e-12)

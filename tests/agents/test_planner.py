@@ -4,12 +4,16 @@ import sys
 import numpy as np
 import pytest
 
+from usan_gym.agent import SensorSpec
+from usan_gym.agents.dwa import DWA_OBJECTIVES, DWA_WEIGHTS
 from usan_gym.agents.objectives import OBJECTIVES
-from usan_gym.agents.planner import DWA_OBJECTIVES, DWA_WEIGHTS, PaccetPlanner, PlanRecord, rollout_arcs
-from usan_gym.agents.scene import Scene, scan_angles, scan_to_points
+from usan_gym.agents.planner import PlanRecord, TrajectoryPlanner, rollout_arcs
+from usan_gym.agents.scene import Scene, scan_to_points
+from usan_gym.geometry import scan_angles
 from usan_gym.types import RobotLimits
 
 LIMITS = RobotLimits()
+SENSORS = SensorSpec()
 
 
 def test_rollout_arcs_exact():
@@ -27,7 +31,7 @@ def test_rollout_arcs_exact():
 
 @pytest.mark.parametrize("velocity", [(0.0, 0.0), (0.5, 0.7), (0.8, -1.5), (-0.2, 1.5)])
 def test_choice_stays_inside_dynamic_window(velocity):
-    planner = PaccetPlanner(LIMITS)
+    planner = TrajectoryPlanner(LIMITS)
     rng = np.random.default_rng(0)
     scene = Scene(scan_points=rng.uniform(-4, 4, (100, 2)), goal=[3.0, 2.0],
                   people_positions=[[2.0, -1.0]], people_velocities=[[0.0, 0.5]])
@@ -41,7 +45,7 @@ def test_choice_stays_inside_dynamic_window(velocity):
 
 
 def test_record_contents():
-    planner = PaccetPlanner(LIMITS)
+    planner = TrajectoryPlanner(LIMITS)
     rec = planner.plan(Scene(scan_points=[], goal=[3.0, 0.0]), (0.3, 0.0), ("goal", "path"))
     assert isinstance(rec, PlanRecord)
     assert rec.samples.shape == (400, 2) and rec.trajectories.shape == (400, 17, 3)
@@ -53,7 +57,7 @@ def test_record_contents():
 
 
 def test_straight_in_free_space():
-    planner = PaccetPlanner(LIMITS)
+    planner = TrajectoryPlanner(LIMITS)
     scene = Scene(scan_points=[], goal=[5.0, 0.0])
     for method in ("paccet", "weighted_sum"):
         rec = planner.plan(scene, (0.4, 0.0), ("goal", "path"), method=method)
@@ -62,7 +66,7 @@ def test_straight_in_free_space():
 
 
 def test_turns_away_from_wall_ahead():
-    planner = PaccetPlanner(LIMITS)
+    planner = TrajectoryPlanner(LIMITS)
     wall = np.column_stack([np.full(81, 1.2), np.linspace(-2, 2, 81)])  # wall 1.2 m ahead
     scene = Scene(scan_points=wall, goal=[3.0, 0.3])
     free = planner.plan(Scene(scan_points=[], goal=[3.0, 0.3]), (0.6, 0.0), ("goal", "path"))
@@ -76,7 +80,7 @@ def test_turns_away_from_wall_ahead():
 
 
 def test_no_valid_sample_gives_safe_fallback():
-    planner = PaccetPlanner(LIMITS)
+    planner = TrajectoryPlanner(LIMITS)
     # boxed in closely on every side: every arc (even standing) is within r + margin
     a = np.linspace(-np.pi, np.pi, 72, endpoint=False)
     ring = 0.3 * np.column_stack([np.cos(a), np.sin(a)])
@@ -94,7 +98,7 @@ def test_no_valid_sample_gives_safe_fallback():
 
 
 def test_fallback_with_predicted_person():
-    planner = PaccetPlanner(LIMITS, predict_people=True)
+    planner = TrajectoryPlanner(LIMITS, predict_people=True)
     # a person running into the robot from behind: every sample, even standing, is predicted to collide
     scene = Scene(scan_points=[], goal=[0.0, 3.0], people_positions=[[-1.0, 0.0]], people_velocities=[[2.0, 0.0]])
     rec = planner.plan(scene, (0.0, 0.0), ("goal",))
@@ -103,19 +107,19 @@ def test_fallback_with_predicted_person():
     scene = Scene(scan_points=[], goal=[0.0, 3.0], people_positions=[[-3.0, 0.0]], people_velocities=[[0.5, 0.0]])
     assert not planner.plan(scene, (0.0, 0.0), ("goal",)).fallback
     # without prediction only the scan counts
-    assert not PaccetPlanner(LIMITS, predict_people=False).plan(scene, (0.0, 0.0), ("goal",)).fallback
+    assert not TrajectoryPlanner(LIMITS, predict_people=False).plan(scene, (0.0, 0.0), ("goal",)).fallback
 
 
 def test_no_reverse_option():
-    rec = PaccetPlanner(LIMITS, allow_reverse=False).plan(Scene(scan_points=[], goal=[-3.0, 0.0]), (0.0, 0.0),
+    rec = TrajectoryPlanner(LIMITS, allow_reverse=False).plan(Scene(scan_points=[], goal=[-3.0, 0.0]), (0.0, 0.0),
                                                           ("goal",))
     assert rec.samples[:, 0].min() == 0.0 and rec.v >= 0.0
-    rec = PaccetPlanner(LIMITS).plan(Scene(scan_points=[], goal=[-3.0, 0.0]), (0.0, 0.0), ("goal",))
+    rec = TrajectoryPlanner(LIMITS).plan(Scene(scan_points=[], goal=[-3.0, 0.0]), (0.0, 0.0), ("goal",))
     assert rec.samples[:, 0].min() < 0.0
 
 
 def test_dwa_style_configuration():
-    planner = PaccetPlanner(LIMITS, predict_people=False)
+    planner = TrajectoryPlanner(LIMITS, predict_people=False)
     wall = np.column_stack([np.linspace(0, 4, 81), np.full(81, -1.0)])
     scene = Scene(scan_points=wall, goal=[4.0, 1.0])
     rec = planner.plan(scene, (0.3, 0.0), DWA_OBJECTIVES, weights=DWA_WEIGHTS, method="weighted_sum")
@@ -124,7 +128,7 @@ def test_dwa_style_configuration():
 
 
 def test_bad_arguments():
-    planner = PaccetPlanner(LIMITS)
+    planner = TrajectoryPlanner(LIMITS)
     scene = Scene(scan_points=[], goal=[1.0, 0.0])
     with pytest.raises(ValueError):
         planner.plan(scene, (0.0, 0.0), ("nope",))
@@ -135,7 +139,7 @@ def test_bad_arguments():
     with pytest.raises(ValueError):
         planner.plan(scene, (0.0, 0.0), ("goal",), weights={"nope": 1.0})
     with pytest.raises(ValueError):
-        PaccetPlanner(LIMITS, v_samples=0)
+        TrajectoryPlanner(LIMITS, v_samples=0)
 
 
 def test_deterministic_and_all_objectives():
@@ -144,7 +148,7 @@ def test_deterministic_and_all_objectives():
                   people_positions=rng.uniform([1, -1], [5, 1], (10, 2)), people_velocities=rng.normal(0, 0.5, (10, 2)),
                   social_goal=[3.0, 0.5, 0.0], activity_zones=[np.array([[2, 0.5], [3, 0.5], [3, 1.0], [2, 1.0]])],
                   corridor=(0.1, 0.0, 2.5), groups=[((4.0, -1.0), 0.7)])
-    planner = PaccetPlanner(LIMITS)
+    planner = TrajectoryPlanner(LIMITS)
     a = planner.plan(scene, (0.5, 0.0), tuple(OBJECTIVES))
     b = planner.plan(scene, (0.5, 0.0), tuple(OBJECTIVES))
     assert a.index == b.index and np.array_equal(a.scores, b.scores)
@@ -174,7 +178,7 @@ def test_corridor_with_oncoming_walker_never_collides(person_y):
     from usan_gym.geometry import rotate_vectors, world_to_frame
 
     limits = RobotLimits()
-    planner = PaccetPlanner(limits, allow_reverse=False)  # the laser does not see behind the robot
+    planner = TrajectoryPlanner(limits, allow_reverse=False)  # the laser does not see behind the robot
     walls = (-1.25, 1.25)
     pose = np.array([0.0, 0.0, 0.0])
     vel = np.array([0.0, 0.0])
@@ -184,7 +188,7 @@ def test_corridor_with_oncoming_walker_never_collides(person_y):
     objectives = ("goal", "personal_space", "right_side")
     weights = {"goal": 1.0, "personal_space": 3.0, "right_side": 2.0}  # personal space first, then keep right
     for _ in range(80):
-        pts = scan_to_points(_corridor_scan(pose, walls, person))
+        pts = scan_to_points(_corridor_scan(pose, walls, person), SENSORS.scan_fov, SENSORS.scan_range)
         goal = world_to_frame(goal_world, pose)
         scene = Scene(scan_points=pts, goal=goal, people_positions=world_to_frame(person, pose)[None],
                       people_velocities=rotate_vectors(person_v, -pose[2])[None],

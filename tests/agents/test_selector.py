@@ -5,7 +5,9 @@ from importlib import resources
 import pytest
 import yaml
 
-from usan_gym.agents.selector import ObjectiveSelector, selector_config_from_mapping
+from usan_gym.agents.selector import ObjectiveSelector, load_selector_config, selector_config_from_mapping
+from usan_gym.agents.usan_config import UsanConfig
+from usan_gym.config import ConfigError
 from usan_gym.types import Context
 
 KNOWN = ("goal", "path", "obstacle", "personal_space", "activity_space", "right_side", "o_space", "social_goal")
@@ -79,11 +81,21 @@ def test_all_objectives_ablation() -> None:
     ({"contexts": {**_shipped()["contexts"], "hallway": ["walk_fast"]}}, "contexts.hallway", "unknown objectives"),
     ({"contexts": {**_shipped()["contexts"], "moon": ["goal"]}}, "contexts.moon", "unknown context"),
     ({"always": "goal"}, "always", "list"),
-    ({"thresholds": {"visual_confidence": -1}}, "thresholds.visual_confidence", "positive"),
+    ({"thresholds": {"visual_confidence": -1}}, "thresholds.visual_confidence", "greater than 0"),
     ({"thresholds": {"min_group_size": 2.5}}, "thresholds.min_group_size", "integer"),
     ({"perception": {"cnn_rate": 2}}, "perception.cnn_rate", "unknown key"),
-    ({"weights": {"hallway": {"right_side": 0}}}, "weights.hallway.right_side", "positive"),
+    ({"weights": {"hallway": {"right_side": 0}}}, "weights.hallway.right_side", "greater than 0"),
+    ({"weights": {"moon": {"goal": 1.0}}}, "weights.moon", "unknown context"),
+    ({"weights": {"default": {"fly": 1.0}}}, "weights.default", "unknown objectives"),
     ({"extra": 1}, "extra", "unknown key"),
+    ({"route": {"gap_headings": 7.5}}, "route.gap_headings", "integer"),
+    ({"route": {"detour_clearance": True}}, "route.detour_clearance", "number"),
+    ({"route": {"lookahed": 2.0}}, "route.lookahed", "unknown key"),
+    ({"approach": {"stall_speed": -0.1}}, "approach.stall_speed", "greater than 0"),
+    ({"social_goal_filter": {"alpha": 1.5}}, "social_goal_filter.alpha", "less than or equal to 1"),
+    ({"object_tracker": {"forget_steps": -1}}, "object_tracker.forget_steps", "greater than or equal to 0"),
+    ({"zones": {"attending_distance": "far"}}, "zones.attending_distance", "number"),
+    ({"route": {"lookahead": float("inf")}}, "route.lookahead", "finite"),
 ])
 def test_bad_table_names_field_and_file(patch: dict, field: str, words: str) -> None:
     with pytest.raises(ValueError) as err:
@@ -96,3 +108,24 @@ def test_missing_context() -> None:
     del data["contexts"]["queue"]
     with pytest.raises(ValueError, match="missing contexts"):
         selector_config_from_mapping(data, KNOWN, "x.yaml")
+
+
+def test_shipped_tuning_sections_are_the_models_defaults() -> None:
+    config = load_selector_config()
+    for section in ("thresholds", "perception", "zones", "object_tracker", "social_goal_filter", "route", "approach"):
+        value = getattr(config, section)
+        assert value == type(value)(), section
+    minimal = selector_config_from_mapping({"contexts": _shipped()["contexts"]}, KNOWN, "minimal.yaml")
+    assert isinstance(minimal, UsanConfig) and minimal.route == config.route and minimal.always == ()
+
+
+def test_config_files_name_themselves_in_errors(tmp_path) -> None:
+    bad = tmp_path / "usan.yaml"
+    bad.write_text("always: [goal\n")
+    with pytest.raises(ConfigError, match="usan.yaml"):
+        load_selector_config(bad)
+    bad.write_text(yaml.safe_dump({**_shipped(), "route": {"leg_radius": 0}}))
+    with pytest.raises(ConfigError, match=r"usan.yaml: field 'route.leg_radius'"):
+        load_selector_config(bad)
+    with pytest.raises(FileNotFoundError):
+        load_selector_config(tmp_path / "missing.yaml")

@@ -1,8 +1,21 @@
 import numpy as np
 import pytest
 
-from usan_gym.agents.social_goals import group_circle, group_join_pose, queue_axis, queue_join_point
+from usan_gym.agents.social_goals import (
+    SocialGoal,
+    SocialGoalFilter,
+    SocialGoals,
+    group_circle,
+    group_join_pose,
+    join_goal,
+    queue_axis,
+    queue_join_point,
+)
+from usan_gym.agents.usan_config import SocialGoalFilterConfig
 from usan_gym.geometry import wrap_angle
+from usan_gym.types import Context
+
+FILTER = SocialGoalFilterConfig()
 
 
 def _ring(center, radius, angles_deg):
@@ -91,3 +104,58 @@ def test_queue_axis_and_min_spacing():
     np.testing.assert_allclose([x, y], [0.2 + 0.5 / np.sqrt(2), 0.2 + 0.5 / np.sqrt(2)], atol=1e-9)
     with pytest.raises(ValueError):
         queue_join_point(np.zeros((3, 2)))
+
+
+def test_join_goal_only_for_a_group_at_the_goal() -> None:
+    ring = _ring([4.0, 0.0], 1.2, [0.0, 120.0, 240.0])
+    slot = join_goal(Context.O_FORMATION, ring, np.array([4.5, 0.0]), 2.0)
+    assert np.allclose(slot, group_join_pose(ring))
+    assert join_goal(Context.O_FORMATION, ring, np.array([9.0, 0.0]), 2.0) is None  # the goal is elsewhere
+    queue = np.array([[3.0, 0.0], [4.0, 0.0], [5.0, 0.0]])
+    machine = np.array([2.2, 0.0])  # the goal: the service point at the head
+    assert np.allclose(join_goal(Context.QUEUE, queue, machine, 2.0), queue_join_point(queue, machine))
+    assert join_goal(Context.QUEUE, queue, np.array([3.0, 5.0]), 2.0) is None
+    assert join_goal(None, queue, machine, 2.0) is None and join_goal(Context.QUEUE, None, machine, 2.0) is None
+
+
+def test_social_goal_filter_ignores_a_one_frame_jump() -> None:
+    f = SocialGoalFilter()
+    odom = np.zeros(3)
+    first = f.update(np.array([3.0, 0.0, 0.0]), odom)
+    jumped = f.update(np.array([6.0, 2.0, 1.0]), odom)
+    assert np.allclose(first, jumped)
+    for _ in range(FILTER.confirm):
+        held = f.update(np.array([6.0, 2.0, 1.0]), odom)
+    assert np.allclose(held[:2], [6.0, 2.0])
+
+
+def test_social_goal_filter_blends_small_moves_and_holds_in_the_odometry_frame() -> None:
+    f = SocialGoalFilter()
+    f.update(np.array([3.0, 0.0, 0.0]), np.zeros(3))
+    blended = f.update(np.array([3.5, 0.0, 0.0]), np.zeros(3))
+    assert blended[0] == pytest.approx(3.0 + FILTER.alpha * 0.5)
+    moved = f.update(None, np.array([1.0, 0.0, 0.0]))  # the robot drove 1 m towards it; no estimate
+    assert moved[0] == pytest.approx(blended[0] - 1.0)
+
+
+def test_social_goal_filter_forgets_a_goal_missing_for_long() -> None:
+    f, odom = SocialGoalFilter(), np.zeros(3)
+    f.update(np.array([3.0, 0.0, 0.0]), odom)
+    for _ in range(FILTER.missing - 1):
+        assert f.update(None, odom) is not None  # held through a few missed frames
+    assert f.update(None, odom) is None  # then forgotten
+    assert np.allclose(f.update(np.array([2.0, 1.0, 0.5]), odom), [2.0, 1.0, 0.5])  # a new goal is taken at once
+    short = SocialGoalFilter(SocialGoalFilterConfig(missing=2))
+    short.update(np.array([3.0, 0.0, 0.0]), odom)
+    assert short.update(None, odom) is not None and short.update(None, odom) is None
+
+
+def test_social_goals_stage_filters_the_join_goal() -> None:
+    stage = SocialGoals(2.0)
+    ring = _ring([4.0, 0.0], 1.2, [0.0, 120.0, 240.0])
+    out = stage.update(Context.O_FORMATION, ring, np.array([4.5, 0.0]), np.zeros(3))
+    assert isinstance(out, SocialGoal) and np.allclose(out.pose, out.estimate)
+    held = stage.update(None, None, np.array([4.5, 0.0]), np.zeros(3))  # the group unseen for a frame: held
+    assert held.estimate is None and np.allclose(held.pose, out.pose)
+    stage.reset()
+    assert stage.update(None, None, np.array([4.5, 0.0]), np.zeros(3)).pose is None

@@ -1,4 +1,4 @@
-"""Speed measurements reported by ``usan-gym bench`` (side by side in one run, DESIGN section 10)."""
+"""Speed measurements reported by ``usan-gym bench`` (side by side in one run; docs/architecture.md, "Speed")."""
 
 from __future__ import annotations
 
@@ -11,13 +11,14 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from usan_gym.agent import SensorSpec
 from usan_gym.agents.context_cnn import ContextCNN
 from usan_gym.agents.objectives import OBJECTIVES
-from usan_gym.agents.planner import PaccetPlanner
-from usan_gym.agents.scene import Group, Scene, scan_to_points
-from usan_gym.agents.usan_agent import UsanAgent, goal_point, tracked_people
+from usan_gym.agents.perception import goal_point, tracked_people
+from usan_gym.agents.planner import TrajectoryPlanner
+from usan_gym.agents.scene import PerceivedGroup, Scene, scan_to_points
+from usan_gym.agents.usan_agent import UsanAgent
 from usan_gym.experiments.jobs import Job, run_local
-from usan_gym.experiments.runner import make_agent
 
 NO_IMAGE_KEYS = ("scan", "people", "people_mask", "goal", "velocity")
 
@@ -107,27 +108,28 @@ def bench_planner(repeats: int = 100, env_id: str = "usan/JoinQueue-v0") -> dict
     core = pin_to_one_core()
     env = gym.make(env_id)
     obs, info = env.reset(seed=0)
-    limits = env.unwrapped.limits
+    limits, sensors = env.unwrapped.limits, SensorSpec.from_scenario(env.unwrapped.scenario)
     people, velocities = tracked_people(obs)
     rng = np.random.default_rng(0)
     extra = rng.uniform([1.0, -3.0], [6.0, 3.0], (max(0, 10 - len(people)), 2))  # 10 people in all
     people = np.vstack([people, extra])[:10]
     velocities = np.vstack([velocities, rng.normal(0.0, 0.5, (len(extra), 2))])[:10]
-    scene = Scene(scan_points=scan_to_points(obs["scan"]), goal=goal_point(obs["goal"]), people_positions=people,
+    points = scan_to_points(obs["scan"], sensors.scan_fov, sensors.scan_range)
+    scene = Scene(scan_points=points, goal=goal_point(obs["goal"]), people_positions=people,
                   people_velocities=velocities, social_goal=np.array([2.0, 0.5, 0.3]),
                   activity_zones=[np.array([[2.0, 1.0], [3.0, 1.0], [2.8, 2.5], [2.2, 2.5]])],
-                  corridor=(0.1, 0.0, 2.5), groups=[Group(np.array([4.0, -1.0]), 1.0)])
-    planner = PaccetPlanner(limits)
+                  corridor=(0.1, 0.0, 2.5), groups=[PerceivedGroup(np.array([4.0, -1.0]), 1.0)])
+    planner = TrajectoryPlanner(limits)
     names = tuple(OBJECTIVES)
     planner_ms = _median_ms(lambda: planner.plan(scene, np.array([0.4, 0.1]), names), repeats)
 
     try:
-        agent = make_agent("usan", env, 0)
+        agent = UsanAgent.pretrained(limits=limits, sensors=sensors)  # what make_agent("usan", env, 0) builds
         agent_kind = "usan (CNN + SVM + planner)"
     except (FileNotFoundError, ValueError, ImportError):
-        agent = UsanAgent(limits, context_source="oracle")
+        agent = UsanAgent(limits, sensors, context_source="oracle")
         agent_kind = "usan_oracle (no shipped CNN found: SVM + planner only)"
-    agent.observe_info(info) if hasattr(agent, "observe_info") else None
+    agent.observe_info(info)
     agent_ms = _median_ms(lambda: agent.predict(obs), repeats)
     action = np.zeros(2, dtype=np.float32)
     env.reset(seed=0)
@@ -139,7 +141,6 @@ def bench_planner(repeats: int = 100, env_id: str = "usan/JoinQueue-v0") -> dict
 
     env_ms = _median_ms(env_step, repeats)
     env.close()
-    cnn_every = getattr(getattr(agent, "config", None), "perception", None)
     return {
         "planner_ms_median": planner_ms,
         "planner_samples": int(planner.v_samples * planner.w_samples),
@@ -148,7 +149,7 @@ def bench_planner(repeats: int = 100, env_id: str = "usan/JoinQueue-v0") -> dict
         "env_step_ms_median": env_ms,
         "agent_step_over_env_step": agent_ms / env_ms,
         "agent": agent_kind,
-        "cnn_every": None if cnn_every is None else cnn_every.cnn_every,
+        "cnn_every": agent.config.perception.cnn_every,
         "pinned_core": core,
         "env": env_id,
     }
@@ -159,8 +160,6 @@ def bench_context(repeats: int = 50) -> dict[str, object]:
     core = pin_to_one_core()
     return {"cnn_ms_64": cnn_inference_ms(64, repeats), "cnn_ms_256": cnn_inference_ms(256, max(10, repeats // 5)),
             "pinned_core": core}
-
-
 
 
 def bench_evaluate(episodes: int = 4, agent: str = "dwa", env_id: str = "usan/Hallway-v0") -> dict[str, object]:
@@ -187,7 +186,6 @@ def cnn_inference_ms(size: int = 64, repeats: int = 50, model: Any = None) -> fl
     """
     # lazy: torch takes about a second to import; env-only users never load it
     import torch
-
 
     net = (model if model is not None else ContextCNN(size)).eval()
     x = torch.rand(1, 3, net.input_size, net.input_size, generator=torch.Generator().manual_seed(0))

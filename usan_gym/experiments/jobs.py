@@ -10,10 +10,10 @@ from __future__ import annotations
 import multiprocessing as mp
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import gymnasium as gym
 
+from usan_gym.agent import Agent
 from usan_gym.experiments.runner import EpisodeRecord, make_agent, run_episode
 
 
@@ -28,10 +28,10 @@ class Job:
     keep_trace: bool = False
 
 
-_CACHE: dict[tuple[str, str], tuple[Any, Any]] = {}
+_CACHE: dict[tuple[str, str], tuple[gym.Env, Agent]] = {}
 
 
-def _env_and_agent(env_id: str, agent_name: str) -> tuple[Any, Any]:
+def _env_and_agent(env_id: str, agent_name: str) -> tuple[gym.Env, Agent]:
     """One env and agent per (env, agent) and process, reused across episodes (agents reset per episode)."""
     key = (env_id, agent_name)
     if key not in _CACHE:
@@ -43,8 +43,7 @@ def _env_and_agent(env_id: str, agent_name: str) -> tuple[Any, Any]:
 def run_job(job: Job) -> EpisodeRecord:
     """Run one episode (in whatever process this is called)."""
     env, agent = _env_and_agent(job.env_id, job.agent)
-    if hasattr(agent, "seed"):
-        agent.seed(job.seed)
+    agent.seed(job.seed)
     record = run_episode(env, agent, job.env_id, job.agent, job.seed, final_view=job.keep_view)
     if not job.keep_trace:
         record.trace = []

@@ -12,6 +12,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from usan_gym.agent import Agent, SensorSpec
 from usan_gym.agents import DwaAgent, RandomAgent, UsanAgent
 from usan_gym.agents.sb3 import MIXED_ENV_ID, Sb3Agent
 from usan_gym.envs.render import compose_side_by_side
@@ -32,8 +33,8 @@ class EpisodeRecord:
         metrics: ``info["episode_metrics"]`` at the end.
         contexts: ``info["context"]`` at every step (reset included).
         frames: Animation frames (top-down beside camera) when recorded.
-        trace: Per-step records of the agent's decisions (agents with ``step_trace()``) with the true
-            context beside them.
+        trace: Per-step records of the agent's decisions (the steps whose ``step_trace()`` is not empty)
+            with the true context beside them.
         path: (T, 2) robot positions [m].
         final_view: The last top-down picture when asked for (for trajectory plots).
         wall_s: Wall-clock seconds of the episode.
@@ -62,34 +63,38 @@ class EpisodeRecord:
         }
 
 
-def _usan(env: gym.Env, seed: int, **kwargs: Any) -> Any:
-
-    return UsanAgent.pretrained(limits=env.unwrapped.limits, **kwargs)
-
-
-def _dwa(env: gym.Env, seed: int) -> Any:
-
-    return DwaAgent(env.unwrapped.limits)
+def _sensors(env: gym.Env) -> SensorSpec:
+    """The sensor geometry of the env's robot, from its scenario."""
+    return SensorSpec.from_scenario(env.unwrapped.scenario)
 
 
-def _random(env: gym.Env, seed: int) -> Any:
+def _usan(env: gym.Env, seed: int, **kwargs: Any) -> Agent:
+    """The USAN agent (shipped CNN and SVM) for the env's robot; ``kwargs`` pick an ablation."""
+    return UsanAgent.pretrained(limits=env.unwrapped.limits, sensors=_sensors(env), **kwargs)
 
+
+def _dwa(env: gym.Env, seed: int) -> Agent:
+    """The DWA baseline for the env's robot."""
+    return DwaAgent(env.unwrapped.limits, _sensors(env))
+
+
+def _random(env: gym.Env, seed: int) -> Agent:
+    """The random policy, seeded."""
     return RandomAgent(seed)
 
 
-def _sb3(algo: str) -> Callable[[gym.Env, int], Any]:
+def _sb3(algo: str) -> Callable[[gym.Env, int], Agent]:
     """Factory of the shipped SB3 policy of ``algo`` for the env (its own, else the mixed-context one)."""
 
-    def factory(env: gym.Env, seed: int) -> Any:
-
+    def factory(env: gym.Env, seed: int) -> Agent:
         env_id = env.spec.id if env.spec is not None else MIXED_ENV_ID
         return Sb3Agent.pretrained(algo, env_id, seed=seed)
 
     return factory
 
 
-#: Agent name -> factory(env, seed). The ``usan_*`` variants are the ablations of DESIGN section 9.
-AGENT_FACTORIES: dict[str, Callable[[gym.Env, int], Any]] = {
+#: Agent name -> factory(env, seed). The ``usan_*`` variants are the ablations (docs/architecture.md, "Baselines").
+AGENT_FACTORIES: dict[str, Callable[[gym.Env, int], Agent]] = {
     "usan": _usan,
     "usan_oracle": lambda env, seed: _usan(env, seed, context_source="oracle"),
     "usan_weighted_sum": lambda env, seed: _usan(env, seed, method="weighted_sum"),
@@ -105,23 +110,24 @@ DEFAULT_AGENTS: tuple[str, ...] = ("usan", "usan_oracle", "usan_weighted_sum", "
                                    "sac")
 
 
-def make_agent(name: str, env: gym.Env, seed: int) -> Any:
+def make_agent(name: str, env: gym.Env, seed: int) -> Agent:
     """An agent by name (see :data:`AGENT_FACTORIES`), built for ``env``'s robot limits."""
     if name not in AGENT_FACTORIES:
         raise ValueError(f"unknown agent {name!r}; available: {sorted(AGENT_FACTORIES)}")
     return AGENT_FACTORIES[name](env, seed)
 
 
-def run_episode(env: gym.Env, agent: Any, env_id: str, agent_name: str, seed: int,
+def run_episode(env: gym.Env, agent: Agent, env_id: str, agent_name: str, seed: int,
                 record_frames: bool = False, final_view: bool = False) -> EpisodeRecord:
     """Run one episode to its end (terminated or truncated).
 
-    Agents see observations only. Two optional hooks: ``reset()`` is called before the episode, and
-    ``observe_info(info)`` (used only by the oracle-context ablation) gets each step's ``info``.
+    Agents see observations only. The protocol's hooks: ``reset()`` before the episode,
+    ``observe_info(info)`` with each step's ``info`` (only the oracle-context ablation uses it) and
+    ``step_trace()`` after each decision (kept when not empty).
 
     Args:
         env: A usan-gym env (made with ``render_mode="rgb_array"`` when frames or views are recorded).
-        agent: Anything with ``predict(obs, state, episode_start, deterministic) -> (action, state)``.
+        agent: The :class:`~usan_gym.agent.Agent`.
         env_id: Name for the record.
         agent_name: Name for the record.
         seed: Reset seed.
@@ -131,8 +137,7 @@ def run_episode(env: gym.Env, agent: Any, env_id: str, agent_name: str, seed: in
     started = time.perf_counter()
     obs, info = env.reset(seed=seed)
     base = env.unwrapped
-    if hasattr(agent, "reset"):
-        agent.reset()
+    agent.reset()
     contexts, frames, trace = [info["context"]], [], []
     path = [base.state.robot_pose[:2].copy()]
     state, start, total, steps = None, True, 0.0, 0
@@ -143,12 +148,12 @@ def run_episode(env: gym.Env, agent: Any, env_id: str, agent_name: str, seed: in
 
     grab()
     while True:
-        if hasattr(agent, "observe_info"):
-            agent.observe_info(info)
+        agent.observe_info(info)
         action, state = agent.predict(obs, state=state, episode_start=np.array([start]), deterministic=True)
-        if hasattr(agent, "step_trace"):
+        decision = agent.step_trace()
+        if decision:
             trace.append({"t": steps * base.dt, "context": info["context"],
-                          "visual_context": info["visual_context"], **agent.step_trace()})
+                          "visual_context": info["visual_context"], **decision})
         start = False
         obs, reward, terminated, truncated, info = env.step(action)
         total += float(reward)

@@ -1,0 +1,224 @@
+"""Perception, the USAN agent's first stage (docs/architecture.md, "Perception"): observation -> :class:`Percept`.
+
+One call of :meth:`Perception.perceive` per control step, from observations only:
+
+* odometry: the ``velocity`` observation integrated (the motion of the step that just ended);
+* visual context: the robot camera -> the context CNN (every ``perception.cnn_every`` steps) -> its
+  smoothed class probabilities;
+* formation: tracked people -> single-linkage groups -> the largest one -> circularity and linearity
+  -> the linear SVM -> queue / O-formation (with its O-space circle);
+* objects and activity zones: camera detections + laser -> artwork / vending machine points (tracked
+  in the odometry frame) -> a zone from each object to the person attending it.
+
+``context_source="oracle"`` replaces the two classifiers' labels by the ground truth the runner passes
+through ``observe_info`` (the ablation); all geometry still comes from observations.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, NamedTuple, Protocol
+
+import numpy as np
+
+from usan_gym.agent import SensorSpec
+from usan_gym.agents.formation import FormationClassifier, group_people
+from usan_gym.agents.localization import ObjectTracker, integrate_odometry
+from usan_gym.agents.scene import PerceivedGroup, scan_to_points
+from usan_gym.agents.social_goals import group_circle
+from usan_gym.agents.usan_config import UsanConfig, ZoneGeometry
+from usan_gym.types import VISUAL_CONTEXTS, Context
+
+#: Where the visual context comes from: the CNN ("perceived") or the env's ground truth ("oracle").
+CONTEXT_SOURCES: tuple[str, ...] = ("perceived", "oracle")
+
+
+class VisualClassifier(Protocol):
+    """What perception needs of the visual context classifier (the shipped CNN is one)."""
+
+    def predict(self, image: np.ndarray) -> tuple[Context, np.ndarray]:
+        """The (smoothed) context of one camera image and the class probabilities (4,)."""
+        ...
+
+    def reset(self) -> None:
+        """Forget the smoothing window (a new episode)."""
+        ...
+
+
+class PerceivedZone(NamedTuple):
+    """An activity zone as perceived: a person attending a tracked object, robot frame [m].
+
+    Attributes:
+        polygon: (4, 2) trapezoid from the object to the person (:func:`activity_zone`).
+        object_point: (2,) the object's localized point.
+        person_point: (2,) the attending person's position.
+    """
+
+    polygon: np.ndarray
+    object_point: np.ndarray
+    person_point: np.ndarray
+
+
+@dataclass(frozen=True)
+class Percept:
+    """What perception makes of one observation (robot frame at decision time, SI units).
+
+    Attributes:
+        scan_points: (M, 2) laser returns [m] (no-hit beams dropped).
+        goal: (2,) navigation goal point [m].
+        people: (P, 2) tracked people's positions [m].
+        velocities: (P, 2) their velocities [m/s].
+        visual_context: The visual context (before the selector's confidence fallback).
+        visual_confidence: Its smoothed probability.
+        probs: (4,) the visual classes' probabilities (order of ``usan_gym.types.VISUAL_CONTEXTS``).
+        group_context: ``Context.QUEUE`` / ``Context.O_FORMATION`` for a confidently classified group, else None.
+        group_members: (n, 2) positions of the largest group [m] (classified or not), or None.
+        group_confidence: The SVM's confidence in ``group_context`` (1 for the oracle, 0 without a group).
+        o_space: The O-formation's circle, or None when the group context is not an O-formation.
+        zones: The activity zones (one per attended object).
+        odom: (3,) the robot's odometry pose (x [m], y [m], yaw [rad]) since the episode start.
+    """
+
+    scan_points: np.ndarray
+    goal: np.ndarray
+    people: np.ndarray
+    velocities: np.ndarray
+    visual_context: Context
+    visual_confidence: float
+    probs: np.ndarray
+    group_context: Context | None
+    group_members: np.ndarray | None
+    group_confidence: float
+    o_space: PerceivedGroup | None
+    zones: tuple[PerceivedZone, ...]
+    odom: np.ndarray
+
+
+def goal_point(goal_obs: np.ndarray) -> np.ndarray:
+    """(distance [m], bearing [rad]) -> robot-frame point (2,)."""
+    d, b = float(goal_obs[0]), float(goal_obs[1])
+    return np.array([d * np.cos(b), d * np.sin(b)])
+
+
+def tracked_people(obs: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (P, 2) and velocities (P, 2) of the valid tracker rows."""
+    if "people" not in obs:
+        return np.zeros((0, 2)), np.zeros((0, 2))
+    rows = np.asarray(obs["people"], dtype=np.float64)[np.asarray(obs["people_mask"]).astype(bool)]
+    return rows[:, 0:2], rows[:, 2:4]
+
+
+def activity_zone(object_xy: np.ndarray, person_xy: np.ndarray, geometry: ZoneGeometry | None = None) -> np.ndarray:
+    """Trapezoid (4, 2) from an attended object to the person attending it (robot frame) [m].
+
+    Its parallel sides are ``2 object_half_width`` wide at the object and ``2 person_half_width`` at the person.
+    """
+    geometry = geometry or ZoneGeometry()
+    d = person_xy - object_xy
+    n = d / max(float(np.linalg.norm(d)), 1e-9)
+    u = np.array([-n[1], n[0]])
+    return np.array([object_xy - geometry.object_half_width * u, object_xy + geometry.object_half_width * u,
+                     person_xy + geometry.person_half_width * u, person_xy - geometry.person_half_width * u])
+
+
+def attended_zones(objects: np.ndarray, people: np.ndarray, geometry: ZoneGeometry) -> tuple[PerceivedZone, ...]:
+    """The zone of every object (K, 2) whose nearest person (P, 2) is within ``attending_distance`` [m]."""
+    if not len(objects) or not len(people):
+        return ()
+    d = np.linalg.norm(objects[:, None, :] - people[None, :, :], axis=2)  # (objects, people)
+    nearest = np.argmin(d, axis=1)
+    attended = d[np.arange(len(objects)), nearest] <= geometry.attending_distance
+    return tuple(PerceivedZone(activity_zone(objects[i], people[nearest[i]], geometry), objects[i], people[nearest[i]])
+                 for i in np.flatnonzero(attended))
+
+
+class Perception:
+    """The perception stage: keeps the episode's state (odometry, CNN smoothing, tracked objects).
+
+    Args:
+        config: The agent's configuration (``thresholds``, ``perception``, ``zones``, ``object_tracker``).
+        sensors: The robot's sensor geometry and control period.
+        context_source: "perceived" (CNN + SVM) or "oracle" (ground-truth labels from the step's ``info``).
+        context_classifier: The visual classifier (needed when perceived).
+        formation_classifier: The formation SVM.
+    """
+
+    def __init__(self, config: UsanConfig, sensors: SensorSpec, context_source: str,
+                 context_classifier: VisualClassifier | None, formation_classifier: FormationClassifier) -> None:
+        if context_source not in CONTEXT_SOURCES:
+            raise ValueError(f"context_source must be 'perceived' or 'oracle', got {context_source!r}")
+        if context_classifier is None and context_source == "perceived":
+            raise ValueError("the perceived context needs a context classifier")
+        self.config = config
+        self.sensors = sensors
+        self.context_source = context_source
+        self.context_classifier = context_classifier
+        self.formation = formation_classifier
+        self.objects = ObjectTracker(sensors, config.object_tracker)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the episode: odometry, smoothing window, tracked objects, step counter."""
+        if self.context_classifier is not None:
+            self.context_classifier.reset()
+        self.objects.reset()
+        self._step = 0
+        self._odom = np.zeros(3)
+        self._visual = (Context.OTHER, 0.0, np.full(4, 0.25))
+
+    def perceive(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> Percept:
+        """One step's percept (``info`` is read by the oracle only)."""
+        velocity = np.asarray(obs["velocity"], dtype=np.float64)
+        if self._step > 0:  # the velocity observed now is what moved the robot since the last decision
+            self._odom = integrate_odometry(self._odom, float(velocity[0]), float(velocity[1]), self.sensors.dt)
+        visual, confidence, probs = self._visual_context(obs, info)
+        people, velocities = tracked_people(obs)
+        group, members, group_confidence = self._group_context(people, info)
+        o_space = None
+        if group is Context.O_FORMATION and members is not None:
+            o_space = PerceivedGroup(*group_circle(members))
+        scan = np.asarray(obs["scan"], dtype=np.float64)
+        self._step += 1
+        return Percept(
+            scan_points=scan_to_points(scan, self.sensors.scan_fov, self.sensors.scan_range),
+            goal=goal_point(obs["goal"]), people=people, velocities=velocities, visual_context=visual,
+            visual_confidence=confidence, probs=probs, group_context=group, group_members=members,
+            group_confidence=group_confidence, o_space=o_space, zones=self._zones(obs, people), odom=self._odom,
+        )
+
+    def _visual_context(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]
+                        ) -> tuple[Context, float, np.ndarray]:
+        """The visual context, its confidence and the class probabilities (the CNN's, held between runs)."""
+        if self.context_source == "oracle":
+            ctx = Context(info.get("visual_context", Context.OTHER.value))
+            return ctx, 1.0, np.eye(len(VISUAL_CONTEXTS))[VISUAL_CONTEXTS.index(ctx)]
+        if self._step % self.config.perception.cnn_every == 0 and "image" in obs:
+            ctx, probs = self.context_classifier.predict(np.asarray(obs["image"]))
+            self._visual = (ctx, float(np.max(probs)), np.asarray(probs, dtype=np.float64))
+        return self._visual
+
+    def _group_context(self, positions: np.ndarray, info: Mapping[str, Any]
+                       ) -> tuple[Context | None, np.ndarray | None, float]:
+        """The largest sensed group's context (queue / o_formation), its members and the SVM's confidence."""
+        th = self.config.thresholds
+        groups = [g for g in group_people(positions, th.group_link_distance) if len(g) >= th.min_group_size]
+        if not groups:
+            return None, None, 0.0
+        members = positions[max(groups, key=len)]
+        if self.context_source == "oracle":
+            truth = info.get("context")
+            return (Context(truth) if truth in ("queue", "o_formation") else None), members, 1.0
+        label, confidence = self.formation.decision(members)
+        if confidence < th.formation_confidence:
+            return None, members, confidence
+        return Context(label), members, confidence
+
+    def _zones(self, obs: Mapping[str, np.ndarray], people: np.ndarray) -> tuple[PerceivedZone, ...]:
+        """Localize and track the objects, then the zones of the attended ones (none without detections)."""
+        if "detections" not in obs or "scan" not in obs:
+            return ()
+        objects = self.objects.update_from_observation(obs)
+        if not objects:
+            return ()
+        return attended_zones(np.array([obj.point for obj in objects]), people, self.config.zones)

@@ -1,0 +1,164 @@
+"""The USAN agent's configuration, ``usan_gym/configs/agents/usan.yaml``, as strict pydantic models.
+
+One model per section: the objective table (``always``, ``contexts``, ``activity_zone``, ``weights``) and
+``thresholds`` drive the selection (:mod:`usan_gym.agents.selector`, which also loads the file); the other
+sections hold the tuning constants of one stage each: ``perception`` and ``zones`` (perception),
+``object_tracker`` (object localization), ``social_goal_filter`` (social goals), ``route`` and
+``approach`` (the route stage and the approach to a social goal). Every field states its unit; the
+defaults are the shipped values. Validation is :mod:`usan_gym.config`'s (unknown keys, wrong types and
+out-of-range values name the dotted field and the file).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import pydantic
+from pydantic import Field, NonNegativeInt, PositiveFloat, PositiveInt
+
+from usan_gym.config import Items, StrictModel
+from usan_gym.types import Context
+
+
+class AgentModel(StrictModel):
+    """Base of the agent's config models: :class:`~usan_gym.config.StrictModel`, every float finite."""
+
+    model_config = pydantic.ConfigDict(allow_inf_nan=False)
+
+class Thresholds(AgentModel):
+    """Confidence thresholds and geometry of the selector."""
+
+    visual_confidence: PositiveFloat = 0.55
+    """Smoothed CNN probability needed to trust the visual context."""
+    formation_confidence: PositiveFloat = 0.7
+    """SVM confidence needed to add a group context."""
+    min_group_size: PositiveInt = 3
+    """Tracked people clustered together before the SVM is asked."""
+    group_link_distance: PositiveFloat = 2.0
+    """Single-linkage distance for grouping tracked people [m]."""
+    join_goal_distance: PositiveFloat = 2.0
+    """A group / queue whose centre / nearest member lies within this of the goal is joined [m]."""
+    fallback_hold: PositiveInt = 20
+    """Control steps a room context (art gallery, hallway, vending machine) is kept while the perceived context
+    says "other" (or is not confident), before the selector falls back to the default objectives (1 = at once).
+    Entering a room context is never delayed."""
+
+
+class PerceptionRates(AgentModel):
+    """How often perception runs."""
+
+    cnn_every: PositiveInt = 2
+    """Run the CNN every N control steps (the context changes slowly)."""
+    smoothing_window: PositiveInt = 5
+    """Rolling-mean window over the CNN's class probabilities [frames]."""
+    label_hold: PositiveInt = 1
+    """CNN frames a new leading class must persist before the visual context switches."""
+
+
+class ZoneGeometry(AgentModel):
+    """Activity zones: who attends an object, and the zone's shape."""
+
+    attending_distance: PositiveFloat = 3.2
+    """A person within this distance of a tracked object attends to it [m]."""
+    object_half_width: PositiveFloat = 0.7
+    """Half width of the zone's trapezoid at the attended object [m]."""
+    person_half_width: PositiveFloat = 0.45
+    """Half width of the zone's trapezoid at the person [m]."""
+
+
+class ObjectTracking(AgentModel):
+    """The object tracker (artworks, vending machines) in the odometry frame."""
+
+    association_distance: PositiveFloat = 0.7
+    """Gate for matching a sighting to an estimate of the same class [m]."""
+    forget_steps: NonNegativeInt = 50
+    """Control steps an estimate survives without a sighting."""
+    max_sightings: PositiveInt = 30
+    """Cap of the running mean's count (an average of about the last N sightings)."""
+
+
+class SocialGoalFilterConfig(AgentModel):
+    """Holding a social goal steady against tracker flicker."""
+
+    alpha: Annotated[float, Field(gt=0, le=1)] = 0.3
+    """Rate of the exponential average that blends a nearby estimate in (0, 1]."""
+    jump: PositiveFloat = 0.8
+    """An estimate farther than this from the held goal is a jump [m]."""
+    confirm: PositiveInt = 5
+    """Consecutive agreeing estimates (within jump / 2 of each other) that accept a jump."""
+    missing: PositiveInt = 50
+    """Control steps in a row without an estimate after which the goal is forgotten."""
+
+
+class RouteConfig(AgentModel):
+    """Route-level detours round social spaces, standing people and boxes the scan shows."""
+
+    detour_clearance: PositiveFloat = 1.2
+    """Detours pass this far beyond a person / a group's circle / a queue's end [m]."""
+    detour_samples: PositiveInt = 50
+    """Points sampled along the straight route to test it against an activity zone."""
+    detour_reached: PositiveFloat = 0.5
+    """A detour point this close to the robot is reached and the route goes on [m]."""
+    standing_speed: PositiveFloat = 0.2
+    """A tracked person slower than this stands [m/s]."""
+    standing_pass: PositiveFloat = 0.9
+    """A route passing a standing person's centre closer than this goes round them [m]."""
+    standing_goal: PositiveFloat = 1.0
+    """... unless the goal lies within this of them [m]."""
+    half_width: PositiveFloat = 0.4
+    """Half width of the corridor along the route that scan points block [m]."""
+    lookahead: PositiveFloat = 2.0
+    """Length of the route checked against the scan [m]."""
+    gap_free: PositiveFloat = 1.5
+    """Free length a heading needs to be a way round a blocked route; the waypoint's distance [m]."""
+    gap_headings: PositiveInt = 72
+    """Headings tried round the robot (72: 5 degrees apart)."""
+    leg_radius: PositiveFloat = 0.45
+    """Scan points this close to a tracked person are that person's legs [m]."""
+
+
+class ApproachConfig(AgentModel):
+    """The approach to a social goal: staging point, final turn, stall escape."""
+
+    stage_distance: PositiveFloat = 1.0
+    """The staging point lies this far out along the social goal's facing direction [m]."""
+    stage_radius: PositiveFloat = 0.45
+    """The staging point is reached within this distance [m]."""
+    arrival_radius: PositiveFloat = 0.3
+    """Within this distance of the social goal the robot stops and turns to its heading [m]."""
+    arrival_turn_gain: PositiveFloat = 2.0
+    """Turn rate per heading error of the final turn [1/s]."""
+    stall_speed: PositiveFloat = 0.05
+    """A planned step slower than this towards a social goal is a stalled one [m/s]."""
+    stall_steps: PositiveInt = 20
+    """Stalled control steps in a row that start an escape."""
+    escape_steps: PositiveInt = 20
+    """Control steps of an escape: the social goal's final heading is dropped."""
+
+
+class UsanConfig(AgentModel):
+    """The validated ``usan.yaml``: the objective table and the agent's tuning sections."""
+
+    contexts: dict[str, Items[str]]
+    """Context name -> the cardinal objectives it adds (every context named)."""
+    always: Items[str] = ()
+    """Objectives on in every context."""
+    activity_zone: Items[str] = ()
+    """Objectives added while an activity zone is sensed, whatever the room."""
+    weights: dict[str, dict[str, PositiveFloat]] = Field(default_factory=dict)
+    """PaCcET weights: ``default`` and per context name, objective name -> weight."""
+    thresholds: Thresholds = Thresholds()
+    perception: PerceptionRates = PerceptionRates()
+    zones: ZoneGeometry = ZoneGeometry()
+    object_tracker: ObjectTracking = ObjectTracking()
+    social_goal_filter: SocialGoalFilterConfig = SocialGoalFilterConfig()
+    route: RouteConfig = RouteConfig()
+    approach: ApproachConfig = ApproachConfig()
+
+    def context_objectives(self, context: Context) -> tuple[str, ...]:
+        """The objectives a context adds."""
+        return self.contexts[context.value]
+
+    def context_weights(self, context: Context | None) -> dict[str, float]:
+        """The weights of a context's row (None: the ``default`` row); {} when the table has none."""
+        return self.weights.get("default" if context is None else context.value, {})
