@@ -71,10 +71,12 @@ class Range(ScenarioModel):
     @pydantic.model_validator(mode="before")
     @classmethod
     def _from_yaml(cls, value: Any) -> Any:
+        """``[lo, hi]`` or one number -> the fields."""
         return _range_fields(value, "a range")
 
     @pydantic.model_validator(mode="after")
     def _ordered(self) -> Range:
+        """Check lo <= hi (reported at the range's own field, not at ``lo``)."""
         if self.lo > self.hi:
             raise ValueError(f"inverted range: lo {self.lo} > hi {self.hi}")
         return self
@@ -104,10 +106,12 @@ class IntRange(ScenarioModel):
     @pydantic.model_validator(mode="before")
     @classmethod
     def _from_yaml(cls, value: Any) -> Any:
+        """``[lo, hi]`` or one integer -> the fields."""
         return _range_fields(value, "a count")
 
     @pydantic.model_validator(mode="after")
     def _ordered(self) -> IntRange:
+        """Check 0 <= lo <= hi (reported at the range's own field, not at ``lo``)."""
         if self.lo < 0:
             raise ValueError(f"a count must not be negative, got [{self.lo}, {self.hi}]")
         if self.lo > self.hi:
@@ -177,6 +181,7 @@ class CameraConfig(ScenarioModel):
     @pydantic.field_validator("near")
     @classmethod
     def _near_below_far(cls, near: float, info: pydantic.ValidationInfo) -> float:
+        """Check near < far (``far`` is absent from ``info.data`` when it was itself invalid)."""
         far = info.data.get("far")
         if far is not None and near >= far:
             raise ValueError(f"must be below far ({far}), got {near}")
@@ -374,6 +379,7 @@ class RobotConfig(ScenarioModel):
     @pydantic.field_validator("v_min")
     @classmethod
     def _v_min_below_v_max(cls, v_min: float, info: pydantic.ValidationInfo) -> float:
+        """Check v_min < v_max (``v_max`` is absent from ``info.data`` when it was itself invalid)."""
         v_max = info.data.get("v_max")
         if v_max is not None and v_min >= v_max:
             raise ValueError(f"must be below v_max ({v_max}), got {v_min}")
