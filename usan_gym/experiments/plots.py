@@ -16,14 +16,21 @@ from usan_gym.experiments.runner import EpisodeRecord
 from usan_gym.types import VISUAL_CONTEXTS
 
 
-def save_confusion_png(report: dict[str, Any], path: str | Path, title: str = "") -> Path:
-    """Confusion matrix as row percentages (C_ij = % of class i predicted as j), like the paper's figure."""
+def pyplot() -> Any:
+    """``matplotlib.pyplot`` on the Agg backend (files only, no display needed)."""
     # lazy: matplotlib costs ~0.3 s to import; only figures need it
     import matplotlib
 
     matplotlib.use("Agg")
-    # lazy: matplotlib costs ~0.3 s to import; only figures need it
+    # lazy: pyplot must be imported after the backend is chosen
     import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_confusion_png(report: dict[str, Any], path: str | Path, title: str = "") -> Path:
+    """Confusion matrix as row percentages (C_ij = % of class i predicted as j), like the paper's figure."""
+    plt = pyplot()
 
     cm = np.asarray(report["confusion"], dtype=np.float64)
     pct = 100.0 * cm / np.maximum(cm.sum(axis=1, keepdims=True), 1.0)
@@ -49,8 +56,7 @@ def save_confusion_png(report: dict[str, Any], path: str | Path, title: str = ""
 
 def _save_figure(fig: Any, path: Path) -> Path:
     """Lay out, write (PNG, 110 dpi) and close a matplotlib figure."""
-    # lazy: matplotlib costs ~0.3 s to import; only figures need it
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -60,12 +66,7 @@ def _save_figure(fig: Any, path: Path) -> Path:
 
 def plot_trajectories(records: Sequence[EpisodeRecord], out: Path) -> list[Path]:
     """Per env: the top-down view at the end of the first episode of each agent, side by side."""
-    # lazy: matplotlib costs ~0.3 s to import; only figures need it
-    import matplotlib
-
-    matplotlib.use("Agg")
-    # lazy: matplotlib costs ~0.3 s to import; only figures need it
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     paths = []
     for env_id in dict.fromkeys(r.env_id for r in records):
@@ -87,12 +88,7 @@ def plot_timelines(records: Sequence[EpisodeRecord], out: Path) -> list[Path]:
     Active objectives over time with the true context underneath, and the perceived context
     probabilities.
     """
-    # lazy: matplotlib costs ~0.3 s to import; only figures need it
-    import matplotlib
-
-    matplotlib.use("Agg")
-    # lazy: matplotlib costs ~0.3 s to import; only figures need it
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     paths = []
     for r in records:
@@ -127,8 +123,7 @@ def plot_timelines(records: Sequence[EpisodeRecord], out: Path) -> list[Path]:
 
 def _agent_colors(agents: Sequence[str]) -> dict[str, Any]:
     """One colour per agent, the same in every panel (tab10 order)."""
-    # lazy: matplotlib costs ~0.3 s to import; only figures need it
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     cmap = plt.get_cmap("tab10")
     return {a: cmap(i % 10) for i, a in enumerate(agents)}
@@ -140,11 +135,7 @@ def _all_agents(report: dict[str, Any]) -> list[str]:
 
 def plot_outcome_bars(report: dict[str, Any], path: Path) -> Path:
     """Per env, stacked bars of success / collision / timeout rates per agent (the study's report.json)."""
-    # lazy: matplotlib costs ~0.3 s to import; only figures need it
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     envs = list(report["envs"])
     agents = _all_agents(report)
@@ -172,11 +163,7 @@ def plot_outcome_bars(report: dict[str, Any], path: Path) -> Path:
 
 def plot_violation_bars(report: dict[str, Any], metrics: Sequence[str], path: Path) -> Path:
     """Per env (rows) and violation metric (columns, where it applies): bars per agent with 95 % intervals."""
-    # lazy: matplotlib costs ~0.3 s to import; only figures need it
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     envs = list(report["envs"])
     agents = _all_agents(report)
