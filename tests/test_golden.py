@@ -27,6 +27,7 @@ def test_rollout_matches_the_golden_hash(env_id: str) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1200)  # 64 episodes: about 4 minutes on 2 idle cores
 def test_evaluation_summary_matches_the_golden_file() -> None:
     expected = json.loads((GOLDEN / "summary.json").read_text())
     assert expected["seed"] == GOLDEN_SEED
