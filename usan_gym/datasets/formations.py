@@ -1,15 +1,15 @@
-"""Training data for the formation SVM, and accuracy checks of the laser-side perception.
+"""Training data for the formation SVM: tracked queues and O-formations from the simulator.
 
-Samples come from the simulator's own behaviours (DESIGN section 6): an O-formation
-(``usan_gym.envs.layouts.o_formation``) or a queue at a vending machine
-(``usan_gym.envs.layouts.queue_at_machine``) is laid out, the :class:`usan_gym.envs.people.Crowd`
+Samples come from the simulator's own behaviours (docs/architecture.md, "Perception"): an O-formation
+(``usan_gym.envs.builders.o_formation``) or a queue at a vending machine
+(``usan_gym.envs.builders.queue_at_machine``) is laid out, the :class:`usan_gym.envs.people.Crowd`
 lets it stand (sway, queue members settle) for a few control steps, and the
 :class:`usan_gym.envs.tracking.PeopleTracker` observes it (noise, misses, field of view) from a robot
 at a random pose. A sample is the (n, 2) array of tracked positions in the robot frame [m].
 
-:func:`measure_localization` runs real envs and compares :func:`usan_gym.agents.localization.localize_objects`
-with the ground-truth artwork / vending-machine boxes. Everything is deterministic per seed; this
-module never prints (the CLI does).
+Everything is deterministic per seed; this module never prints (the CLI does). The SVM is fitted by
+:mod:`usan_gym.training.formation_svm`; the laser-side localization check is
+:func:`usan_gym.experiments.perception.measure_localization`.
 """
 
 from __future__ import annotations
@@ -38,7 +38,8 @@ ROBOT_DISTANCE: tuple[float, float] = (1.5, 7.0)
 STAND_STEPS: tuple[int, int] = (1, 20)
 #: Closest allowed centre distance of two O-formation members (shoulders touch) [m].
 MIN_MEMBER_GAP: float = 0.55
-#: Tracked people a sample needs (a group is at least 3 people, DESIGN section 7).
+#: Tracked people a sample needs (a group is at least 3 people; docs/architecture.md, "Objectives, selection and
+#: social goals").
 MIN_TRACKED: int = 3
 #: Control period [s].
 DT: float = 0.1
@@ -71,10 +72,8 @@ class FormationData:
 
 
 # ------------------------------------------------------------------------------------ layouts
-
-
-def _builder(rng: np.random.Generator) -> Any:
-
+def _builder(rng: np.random.Generator) -> LayoutBuilder:
+    """A layout builder with the default appearance, drawing from ``rng``."""
     return LayoutBuilder(rng, AppearanceConfig())
 
 
@@ -182,21 +181,3 @@ def stratified_split(labels: np.ndarray, test_fraction: float = 0.2, seed: int =
     idx = np.arange(len(labels))
     train, test = train_test_split(idx, test_size=test_fraction, stratify=labels, random_state=seed)
     return np.sort(train), np.sort(test)
-
-
-# ------------------------------------------------------------------------------------ metrics
-
-
-
-
-
-
-# ------------------------------------------------------------------------------- localization
-
-
-
-
-
-
-
-

@@ -196,7 +196,7 @@ class ContextTrainConfig:
 
 
 @dataclass
-class TrainResult:
+class ContextTrainResult:
     """What :func:`train_context` returns.
 
     Attributes:
@@ -311,7 +311,7 @@ def _done(state: _Progress, config: ContextTrainConfig, seconds: float) -> bool:
 def train_context(train_images: np.ndarray, train_labels: np.ndarray, val_images: np.ndarray,
                   val_labels: np.ndarray, config: ContextTrainConfig | None = None, *,
                   init: nn.Module | None = None,
-                  on_best: Callable[[nn.Module, dict[str, Any]], None] | None = None) -> TrainResult:
+                  on_best: Callable[[nn.Module, dict[str, Any]], None] | None = None) -> ContextTrainResult:
     """Train a ``ContextCNN`` on uint8 images (N, S, S, 3) with labels in CLASS_NAMES order.
 
     Args:
@@ -363,7 +363,7 @@ def train_context(train_images: np.ndarray, train_labels: np.ndarray, val_images
     model.load_state_dict(state.best_state)
     model.eval()
     meta = _meta(model, history, state.best_epoch, config, mean, std, time.perf_counter() - t_start)
-    return TrainResult(model, meta, history)
+    return ContextTrainResult(model, meta, history)
 
 
 def _meta(model: nn.Module, history: list[dict[str, float]], best_epoch: int, config: ContextTrainConfig,
@@ -384,7 +384,7 @@ def _meta(model: nn.Module, history: list[dict[str, float]], best_epoch: int, co
 
 # ----------------------------------------------------------------------------- dataset folders
 def train_context_files(train_dir: str | Path, val_dir: str | Path, out: str | Path,
-                        config: ContextTrainConfig | None = None, init: str | Path | None = None) -> TrainResult:
+                        config: ContextTrainConfig | None = None, init: str | Path | None = None) -> ContextTrainResult:
     """Train on two dataset folders, write the checkpoint ``out`` and its card ``out`` with suffix ``.json``.
 
     The checkpoint is rewritten at every better epoch (a stopped run keeps its best one). Its final meta
