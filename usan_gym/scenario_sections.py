@@ -358,22 +358,26 @@ class TaskConfig(ScenarioModel):
     """Time limit in control steps."""
 
 
+#: The Pioneer 3-DX defaults, defined once in :class:`RobotLimits`.
+PIONEER = RobotLimits()
+
+
 class RobotConfig(ScenarioModel):
     """Pioneer 3-DX limits (docs/architecture.md, "Environments"); the fields of :class:`RobotLimits`."""
 
-    v_max: PositiveFloat = 0.8
+    v_max: PositiveFloat = PIONEER.v_max
     """Maximum forward speed [m/s] (declared before ``v_min``, which is checked against it)."""
-    v_min: float = -0.2
+    v_min: float = PIONEER.v_min
     """Minimum (most negative) forward speed [m/s], below ``v_max``."""
-    omega_max: PositiveFloat = 1.5
+    omega_max: PositiveFloat = PIONEER.omega_max
     """Maximum |angular speed| [rad/s]."""
-    accel_max: PositiveFloat = 1.0
+    accel_max: PositiveFloat = PIONEER.accel_max
     """Maximum |linear acceleration| [m/s^2]."""
-    alpha_max: PositiveFloat = 3.0
+    alpha_max: PositiveFloat = PIONEER.alpha_max
     """Maximum |angular acceleration| [rad/s^2]."""
-    dt: PositiveFloat = 0.1
+    dt: PositiveFloat = PIONEER.dt
     """Control period [s]."""
-    radius: PositiveFloat = 0.26
+    radius: PositiveFloat = PIONEER.radius
     """Footprint radius [m]."""
 
     @pydantic.field_validator("v_min")
