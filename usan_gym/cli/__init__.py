@@ -28,7 +28,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``usan-gym`` console script."""
-    args = build_parser().parse_args(argv)
+    arguments = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(arguments)
+    args.argv = arguments  # the command line as typed, recorded beside trained models
     if getattr(args, "episodes", 1) < 1:
         print("usan-gym: --episodes must be at least 1", file=sys.stderr)
         return 2

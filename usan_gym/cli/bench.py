@@ -7,7 +7,7 @@ import json
 
 from usan_gym.cli.common import env_ids
 from usan_gym.experiments.bench import bench_context, bench_env, bench_evaluate, bench_planner
-from usan_gym.training.sb3 import bench_train
+from usan_gym import training
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -17,7 +17,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     elif args.part == "context":
         result = bench_context()
     elif args.part == "train":
-        result = bench_train(seconds=args.seconds)
+        result = training.bench_train(seconds=args.seconds)
     elif args.part == "evaluate":
         result = bench_evaluate()
     else:
