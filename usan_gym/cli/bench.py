@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 
+from usan_gym import training
 from usan_gym.cli.common import env_ids
 from usan_gym.experiments.bench import bench_context, bench_env, bench_evaluate, bench_planner
-from usan_gym import training
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
