@@ -30,7 +30,7 @@ from usan_gym.types import RobotLimits
 
 from .context_cnn import ContextClassifier
 from .formation import FormationClassifier
-from .perception import Percept, Perception, VisualClassifier
+from .perception import CONTEXT_SOURCES, Percept, Perception, VisualClassifier
 from .planner import PlanRecord, TrajectoryPlanner
 from .route import Route, RouteStage
 from .scene import Scene, estimate_corridor
@@ -76,7 +76,7 @@ class UsanAgent(BaseAgent):
                  config: UsanConfig | None = None, context_source: str = "perceived", method: str = "paccet",
                  all_objectives: bool = False, context_classifier: VisualClassifier | None = None,
                  formation_classifier: FormationClassifier | None = None) -> None:
-        if context_source not in ("perceived", "oracle"):
+        if context_source not in CONTEXT_SOURCES:
             raise ValueError(f"context_source must be 'perceived' or 'oracle', got {context_source!r}")
         if method not in METHODS:
             raise ValueError(f"method must be 'paccet' or 'weighted_sum', got {method!r}")

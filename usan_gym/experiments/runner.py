@@ -111,7 +111,7 @@ DEFAULT_AGENTS: tuple[str, ...] = ("usan", "usan_oracle", "usan_weighted_sum", "
 
 
 def make_agent(name: str, env: gym.Env, seed: int) -> Agent:
-    """An agent by name (see :data:`AGENT_FACTORIES`), built for ``env``'s robot limits."""
+    """An agent by name (see :data:`AGENT_FACTORIES`), built for ``env``'s robot (limits and sensors)."""
     if name not in AGENT_FACTORIES:
         raise ValueError(f"unknown agent {name!r}; available: {sorted(AGENT_FACTORIES)}")
     return AGENT_FACTORIES[name](env, seed)
