@@ -18,8 +18,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy import ndimage
-from scipy.spatial import cKDTree
 
 from usan_gym.agents.scene import Scene
 from usan_gym.geometry import point_segment_distance, points_in_polygon, wrap_angle
@@ -208,6 +206,9 @@ def _screen_lower_bound(queries: np.ndarray, points: np.ndarray, cap: float) -> 
         return np.full(len(queries), np.inf)
     free = np.ones(tuple(shape), dtype=bool)
     free[cells[ok, 0], cells[ok, 1]] = False
+    # lazy: scipy.ndimage and scipy.spatial cost ~0.3 s to import; `usan-gym --help` never needs them
+    from scipy import ndimage
+
     dist = ndimage.distance_transform_edt(free, sampling=h)
     q = np.floor((queries - lo) / h).astype(np.int64)
     return dist[q[:, 0], q[:, 1]] - np.sqrt(2.0) * h
@@ -232,6 +233,9 @@ def scan_clearance(rollout: Rollout, scene: Scene, params: ObjectiveParams) -> t
         return dist[:-1].reshape(n, t), cap
     need = np.flatnonzero(_screen_lower_bound(queries, points, cap) < cap)
     if need.size:
+        # lazy: scipy.spatial costs ~0.1 s to import (see _screen_lower_bound)
+        from scipy.spatial import cKDTree
+
         tree = cKDTree(points, leafsize=32)
         found, _ = tree.query(queries[need], k=1, distance_upper_bound=cap)
         dist[need] = np.minimum(found, cap)

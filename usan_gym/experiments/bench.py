@@ -12,7 +12,7 @@ import gymnasium as gym
 import numpy as np
 
 from usan_gym.agent import SensorSpec
-from usan_gym.agents.context_cnn import ContextCNN
+from usan_gym.agents.context_cnn import network_class
 from usan_gym.agents.objectives import OBJECTIVES
 from usan_gym.agents.perception import goal_point, tracked_people
 from usan_gym.agents.planner import TrajectoryPlanner
@@ -187,7 +187,7 @@ def cnn_inference_ms(size: int = 64, repeats: int = 50, model: Any = None) -> fl
     # lazy: torch takes about a second to import; env-only users never load it
     import torch
 
-    net = (model if model is not None else ContextCNN(size)).eval()
+    net = (model if model is not None else network_class()(size)).eval()
     x = torch.rand(1, 3, net.input_size, net.input_size, generator=torch.Generator().manual_seed(0))
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
