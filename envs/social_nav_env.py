@@ -16,6 +16,7 @@ and "Data flow"):
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -27,11 +28,14 @@ from usan_gym.geometry import integrate_unicycle, world_to_frame, wrap_angle
 from usan_gym.scenario import Scenario, load_scenario
 from usan_gym.types import OBSERVATION_KEYS, Context
 
+from . import display
 from .builders import build_layout
+from .display import DISPLAY_CAMERA_HEIGHT, camera_view
+from .drawing import hstack, with_caption
 from .layout import Layout
 from .metrics import EpisodeMetrics
 from .people import Crowd
-from .render import TopDownRenderer
+from .render import TopDownPicture, TopDownRenderer, scene_bounds
 from .state import WorldState
 from .tracking import PeopleTracker, detections_from_segmentation
 from .world import World
@@ -47,7 +51,9 @@ class SocialNavEnv(gym.Env):
 
     Args:
         scenario: A shipped scenario name, a YAML path, or a :class:`Scenario`.
-        render_mode: None, "rgb_array" (top-down picture) or "human" (the same in a window).
+        render_mode: None, "rgb_array" (top-down picture) or "human" (the same beside the camera in a
+            window; where there is no display a :class:`~usan_gym.envs.display.NoDisplayWarning`
+            naming DISPLAY says so and no frames are shown).
         observe: Observation keys to produce (default: the scenario's ``sensors.observe``). Leaving
             out "image" and "detections" skips rendering the camera, the costly part.
         scenario_overrides: Nested mapping merged over the scenario before validation.
@@ -68,6 +74,9 @@ class SocialNavEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.render_mode = render_mode
+        self._display_problem = display.display_problem() if render_mode == "human" else None
+        if self._display_problem is not None:
+            warnings.warn(f"{self._display_problem} No frames will be shown.", display.NoDisplayWarning, stacklevel=2)
         self.observe = self._check_observe(observe if observe is not None else self.scenario.sensors.observe)
         self.limits = self.scenario.limits
         self.dt = self.limits.dt
@@ -82,8 +91,8 @@ class SocialNavEnv(gym.Env):
         self.metrics: EpisodeMetrics | None = None
         self.state: WorldState | None = None
         self.camera_frame: np.ndarray | None = None
-        self._renderer = None
-        self._window = None
+        self._renderer: TopDownRenderer | None = None
+        self._window: display.Window | None = None
         self._path: list[np.ndarray] = []
         self._closed = False
 
@@ -316,45 +325,85 @@ class SocialNavEnv(gym.Env):
 
     # ----------------------------------------------------------------------------- rendering
     def render(self) -> np.ndarray | None:
-        """Top-down picture (H, W, 3) uint8 of walls, furniture, people with zones, robot and path."""
+        """The top-down picture (:meth:`render_top_down`); in "human" mode shown in a window beside the camera.
+
+        Returns:
+            (H, W, 3) uint8 for "rgb_array"; None for "human" (and, with a warning, without a render mode).
+        """
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
             return None
-        if self.state is None:
-            raise RuntimeError("call reset() before render()")
-
-        if self._renderer is None:
-            xmin, ymin, xmax, ymax = self.layout.bounds
-            # 480 px on the longer side, but at least 24 px/m so that a long building stays legible.
-            ppm = max(RENDER_MIN_PX_PER_M, RENDER_SIZE / (max(xmax - xmin, ymax - ymin) + 1.0))
-            self._renderer = TopDownRenderer(self.layout, self.limits.radius, self.scenario.people.radius,
-                                             pixels_per_metre=ppm)
-        frame = self._renderer.render(self.state, np.asarray(self._path))
+        frame = self.render_top_down()
         if self.render_mode == "human":
             self._show(frame)
             return None
         return frame
 
+    def render_top_down(self, plan: np.ndarray | None = None) -> np.ndarray:
+        """Top-down picture (H, W, 3) uint8 of the scene (envs/render.py), the people, their zones, the robot and path.
+
+        Args:
+            plan: Optional (n, 2) world positions the robot plans to pass [m] (a planner's chosen
+                trajectory), drawn over the path.
+        """
+        self._require_state("render_top_down")
+        return self._top_down().render(self.state, np.asarray(self._path), plan=plan,
+                                       queue_lines=self._queue_positions(), goal=self._render_goal())
+
+    def scene_picture(self) -> TopDownPicture:
+        """The scene now without the robot and its path (people, zones, walls), with its extent in metres."""
+        self._require_state("scene_picture")
+        renderer = self._top_down()
+        return renderer.picture(self.state, queue_lines=self._queue_positions(), goal=self._render_goal(),
+                                robot=False)
+
+    def render_camera(self, height: int = DISPLAY_CAMERA_HEIGHT) -> np.ndarray:
+        """The robot camera at display resolution (``height`` px), for pictures only (envs/display.py)."""
+        self._require_state("render_camera")
+        return camera_view(self.world, self._pose, height)
+
     def robot_camera(self) -> np.ndarray:
-        """The robot camera's current image (rendered now if the image is not observed)."""
-        if self.state is None:
-            raise RuntimeError("call reset() before robot_camera()")
+        """The robot camera's current image at the observation's resolution (rendered now if not observed)."""
+        self._require_state("robot_camera")
         if "image" in self.observe and self.camera_frame is not None:
             return self.camera_frame
         image, _ = self.world.camera_image(self._pose, segmentation=False)
         return image
 
-    def _show(self, frame: np.ndarray) -> None:
-        # lazy: matplotlib costs ~0.3 s to import; only figures need it
-        import matplotlib.pyplot as plt
+    def _require_state(self, name: str) -> None:
+        if self.state is None:
+            raise RuntimeError(f"call reset() before {name}()")
 
+    def _top_down(self) -> TopDownRenderer:
+        """This episode's renderer (built on first use after each reset)."""
+        if self._renderer is None:
+            xmin, ymin, xmax, ymax = scene_bounds(self.layout)
+            # 480 px on the longer side, but at least 24 px/m so that a long building stays legible.
+            ppm = max(RENDER_MIN_PX_PER_M, RENDER_SIZE / (max(xmax - xmin, ymax - ymin) + 1.0))
+            self._renderer = TopDownRenderer(self.layout, self.limits.radius, self.scenario.people.radius,
+                                             pixels_per_metre=ppm)
+        return self._renderer
+
+    def _render_goal(self) -> np.ndarray | None:
+        """The goal the picture marks: the queue's tail (it moves); None otherwise (drawn by the layout)."""
+        return self.social_goal() if self.layout.task == "join_queue" else None
+
+    def _show(self, frame: np.ndarray) -> None:
+        """Show the top-down picture beside the camera, under a line of text, in the window (if one can open)."""
+        if self._display_problem is not None:
+            return
         if self._window is None:
-            plt.ion()
-            self._window = plt.imshow(frame)
-            plt.axis("off")
-        else:
-            self._window.set_data(frame)
-        plt.pause(1.0 / self.metadata["render_fps"])
+            try:
+                self._window = display.window_factory(f"usan-gym: {self.scenario.name}", self.metadata["render_fps"])
+            except display.DisplayUnavailableError as err:
+                self._display_problem = str(err)
+                warnings.warn(f"{err} No frames will be shown.", display.NoDisplayWarning, stacklevel=3)
+                return
+        camera = self.render_camera(max(160, min(DISPLAY_CAMERA_HEIGHT, frame.shape[0])))
+        context, _ = self._contexts()
+        text = (f"t {self.state.time:5.1f} s   context {context}   v {self._velocity[0]:+.2f} m/s   "
+                f"omega {self._velocity[1]:+.2f} rad/s")
+        self._window.show(with_caption(hstack([frame, camera]), text))
 
     def close(self) -> None:
         """Release the PyBullet client and temporary files; safe to call more than once."""
@@ -363,9 +412,6 @@ class SocialNavEnv(gym.Env):
         self._closed = True
         self.world.close()
         if self._window is not None:
-            # lazy: matplotlib costs ~0.3 s to import; only figures need it
-            import matplotlib.pyplot as plt
-
-            plt.close(self._window.figure)
+            self._window.close()
             self._window = None
         super().close()

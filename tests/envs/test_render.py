@@ -1,26 +1,33 @@
-"""Tests for the top-down renderer, side-by-side composition and animation writing."""
+"""Tests for the top-down renderer, the display camera, the human window, composition and animation writing."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import gymnasium as gym
 import imageio.v2 as imageio_v2
 import imageio.v3 as iio
 import numpy as np
 import pytest
 
+import usan_gym  # noqa: F401  (registers the envs)
+from usan_gym.envs import display
+from usan_gym.envs.display import DisplayUnavailableError, NoDisplayWarning, TkWindow
 from usan_gym.envs.layout import ActivityZone, Box, CorridorSpec, GroupSpec, Layout, PersonSpec, QueueSpec, Region
-from usan_gym.envs.render import (
+from usan_gym.envs.palette import (
     BOX_COLORS,
     CONTEXT_COLORS,
     CURRENT_WAYPOINT_COLOR,
+    FLOOR_COLOR,
+    GOAL_COLOR,
     PATH_COLOR,
     PERSON_COLOR,
+    PLAN_COLOR,
+    QUEUE_LINE_COLOR,
     ROBOT_COLOR,
-    TopDownRenderer,
-    compose_side_by_side,
-    queue_tail,
+    SCALE_BAR_COLOR,
 )
+from usan_gym.envs.render import MARGIN, TopDownRenderer, compose_side_by_side, queue_tail, scene_bounds
 from usan_gym.envs.state import WorldState
 from usan_gym.experiments.video import save_animation
 from usan_gym.types import Context
@@ -142,9 +149,11 @@ def test_personal_space_ring_tints_floor(layout: Layout, renderer: TopDownRender
     img = renderer.render(make_state(layout))
     bg = renderer.background
     inside_ring = (2.0 + PERSON_R + 1.0, 4.0)  # 1.0 m beyond the spectator's body: inside the 1.2 m ring
-    outside_ring = (2.0 + PERSON_R + 1.5, 4.0)
+    outside_ring = (2.0 + PERSON_R + 1.3, 4.0)
+    intimate = (2.0 + PERSON_R + 0.3, 4.0)  # inside the 0.45 m ring
     assert pixel(img, renderer, inside_ring) != pixel(bg, renderer, inside_ring)
     assert pixel(img, renderer, outside_ring) == pixel(bg, renderer, outside_ring)
+    assert pixel(img, renderer, intimate) not in (pixel(bg, renderer, intimate), pixel(img, renderer, inside_ring))
 
 
 @pytest.mark.parametrize(("y", "upper"), [(5.3, True), (0.7, False)])
@@ -159,26 +168,63 @@ def test_y_axis_points_up(layout: Layout, renderer: TopDownRenderer, y: float, u
 def test_static_background(layout: Layout, renderer: TopDownRenderer) -> None:
     bg = renderer.background
     s = renderer.pixels_per_metre
-    # region floors tinted by their context, walls and artwork by kind
-    assert pixel(bg, renderer, (0.5, 2.5)) == CONTEXT_COLORS[Context.ART_GALLERY]
-    assert pixel(bg, renderer, (9.5, 2.5)) == CONTEXT_COLORS[Context.HALLWAY]
+    # a plain floor; walls and artwork by kind
+    assert pixel(bg, renderer, (2.0, 2.5)) == FLOOR_COLOR
+    assert pixel(bg, renderer, (7.0, 3.0)) == FLOOR_COLOR
     assert pixel(bg, renderer, (5.0, 0.1)) == BOX_COLORS["wall"]
     assert pixel(bg, renderer, (5.0, 5.9)) == BOX_COLORS["wall"]
     assert pixel(bg, renderer, (2.0, 5.6)) == (230, 26, 26)
     assert pixel(bg, renderer, (2.0 - 0.8 + 0.5 / s, 5.6)) != (230, 26, 26)  # the frame
-    # activity zone and O-space: translucent over the floor
-    zone = pixel(bg, renderer, (1.5, 4.5))
-    assert zone != CONTEXT_COLORS[Context.ART_GALLERY]
-    assert zone[0] > zone[2]  # orange tint
-    ospace = pixel(bg, renderer, (6.0, 4.2))
-    assert ospace != CONTEXT_COLORS[Context.HALLWAY]
-    assert ospace[0] > ospace[1]  # red tint
+    # the regions are thin outlines only: the hall's left edge x = 4 is a line of its colour, 1-2 px wide
+    row = renderer.pixel_index(np.array([4.0, 2.5]))[0]
+    c0, c1 = renderer.pixel_index(np.array([[3.8, 2.5], [4.2, 2.5]]))[:, 1]
+    outline = color_mask(bg[row : row + 1, c0:c1], CONTEXT_COLORS[Context.HALLWAY])
+    assert 1 <= outline.sum() <= 2
     # the corridor centre line is drawn (dashed) on y = 1
     row = renderer.pixel_index(np.array([7.0, 1.0]))[0]
     c0, c1 = renderer.pixel_index(np.array([[4.2, 1.0], [9.8, 1.0]]))[:, 1]
     line = bg[row, c0:c1]
-    on = ~np.all(line == np.array(CONTEXT_COLORS[Context.HALLWAY], dtype=np.uint8), axis=-1)
+    on = ~np.all(line == np.array(FLOOR_COLOR, dtype=np.uint8), axis=-1)
     assert 0.3 < on.mean() < 0.9
+
+
+def test_picture_is_cropped_to_the_walls_not_the_regions(layout: Layout) -> None:
+    huge = Region("far", Context.QUEUE, np.array([[-30.0, -30.0], [40, -30], [40, 40], [-30, 40]]))
+    wide = Layout(**{**layout.__dict__, "regions": [*layout.regions, huge]})
+    wide_bounds = Layout(**{**wide.__dict__, "bounds": (-30.5, -30.5, 40.5, 40.5)})
+    assert scene_bounds(wide_bounds) == (0.0, 0.0, 10.0, 6.0)  # walls, people, waypoints: not the regions
+    r = TopDownRenderer(wide_bounds, ROBOT_R, PERSON_R)
+    assert r.shape == TopDownRenderer(layout, ROBOT_R, PERSON_R).shape
+    # extent: the image's outer edges in metres (whole pixels), the margin round the scene
+    assert r.extent == pytest.approx((-MARGIN, 10 + MARGIN, -MARGIN, 6 + MARGIN), abs=1.0 / r.pixels_per_metre)
+    x_left, x_right, y_bottom, y_top = r.extent
+    np.testing.assert_allclose(r.world_to_pixel(np.array([[x_left, y_top], [x_right, y_bottom]])),
+                               [[0.0, 0.0], [r.width, r.height]], atol=1e-9)
+
+
+def test_scale_bar(renderer: TopDownRenderer) -> None:
+    bg = renderer.background
+    s = renderer.pixels_per_metre
+    assert renderer.scale_bar_length == 2.0  # the longest of 0.5, 1, 2, 5, ... m within a fifth of 11 m
+    c0, r0, c1, r1 = renderer.scale_bar_box
+    bar = color_mask(bg[(r0 + r1) // 2], SCALE_BAR_COLOR)
+    assert bar[c0:c1].all() and not bar[c1 + 1 : c1 + 20].any() and not bar[c0 - 20 : c0 - 1].any()
+    assert c1 - c0 == round(2.0 * s)  # 2 m long
+    assert r1 <= renderer.height and (r1 - r0) == 4
+    label = bg[r0 - 16 : r0 - 1, c0:c1].max(axis=-1) < 100  # "2 m" written above the bar (anti-aliased)
+    assert label.sum() > 10
+
+
+def test_o_space_and_activity_zone_follow_the_metrics(layout: Layout, renderer: TopDownRenderer) -> None:
+    state = make_state(layout)
+    img = renderer.render(state)
+    ospace = pixel(img, renderer, (6.0, 4.0))  # the O-space's centre: tinted red over the proxemic tint
+    assert ospace[0] > ospace[1] + 40 and ospace[0] > ospace[2] + 40
+    zone = (1.5, 5.2)  # inside the spectator's activity zone, beyond its personal space
+    assert pixel(img, renderer, zone) != pixel(renderer.background, renderer, zone)
+    assert pixel(img, renderer, zone)[0] > pixel(img, renderer, zone)[2]  # orange tint
+    state.people_active[0] = False  # the spectator left: the metrics drop the zone, so does the picture
+    assert pixel(renderer.render(state), renderer, zone) == pixel(renderer.background, renderer, zone)
 
 
 def test_renders_differ_only_where_things_moved(layout: Layout) -> None:
@@ -239,9 +285,32 @@ def test_queue_tail_and_line(layout: Layout, renderer: TopDownRenderer) -> None:
     np.testing.assert_allclose(tail(), [8.0, 1.0])  # empty queue: the service point
     # the queue line between members 4 and 5 is drawn over the floor (between their body discs)
     img = renderer.render(make_state(layout))
-    bg = renderer.background
-    assert pixel(img, renderer, (8.0, 1.9)) != pixel(bg, renderer, (8.0, 1.9))
-    assert pixel(img, renderer, (8.0, 1.9)) != PERSON_COLOR
+    assert pixel(img, renderer, (8.0, 1.8)) == QUEUE_LINE_COLOR
+    # the line is the one the metrics test (the crowd's current members), when given
+    state = make_state(layout)
+    moved = [np.array([[8.0, 1.5], [9.0, 1.5]])]
+    img = renderer.render(state, queue_lines=moved, goal=np.array([9.0, 3.0]))
+    assert pixel(img, renderer, (8.6, 1.5)) == QUEUE_LINE_COLOR
+    assert pixel(img, renderer, (8.0, 1.8)) != QUEUE_LINE_COLOR
+    ring = renderer.pixel_index(np.array([9.0, 3.0]))
+    r = int(round(max(3.0, 0.15 * renderer.pixels_per_metre)))
+    around = color_mask(img[ring[0] - r - 2 : ring[0] + r + 3, ring[1] - r - 2 : ring[1] + r + 3], GOAL_COLOR)
+    assert around.sum() > 10 and not around[r + 2, r + 2]  # a ring round the goal, open in its middle
+
+
+def test_planned_trajectory(layout: Layout, renderer: TopDownRenderer) -> None:
+    plan = np.array([[1.0, 1.5], [2.0, 2.0], [3.0, 2.0]])
+    img = renderer.render(make_state(layout, robot_pose=(1.0, 1.5, 0.5)), plan=plan)
+    assert pixel(img, renderer, (2.5, 2.0)) == PLAN_COLOR
+    assert pixel(img, renderer, (3.0, 2.0)) == PLAN_COLOR  # the dot at its end
+    assert not color_mask(renderer.render(make_state(layout)), PLAN_COLOR).any()
+
+
+def test_scene_without_robot(layout: Layout, renderer: TopDownRenderer) -> None:
+    picture = renderer.picture(make_state(layout, robot_pose=(1.0, 1.5, 0.0)), robot=False)
+    assert not color_mask(picture.image, ROBOT_COLOR).any()
+    assert pixel(picture.image, renderer, (2.0 - 0.1, 4.0 - 0.1)) == PERSON_COLOR
+    assert picture.extent == renderer.extent
 
 
 def test_compose_side_by_side_shapes() -> None:
@@ -261,6 +330,128 @@ def test_compose_side_by_side_shapes() -> None:
     assert a.shape == b.shape
     with pytest.raises(ValueError, match="camera"):
         compose_side_by_side(top, np.zeros((64, 64, 2), dtype=np.uint8))
+
+
+# ------------------------------------------------------------------------------ the env's pictures
+
+
+def test_display_camera_sees_what_the_observation_camera_sees() -> None:
+    env = gym.make("usan/ArtGallery-v0", observe=["image", "goal"])
+    try:
+        obs, _ = env.reset(seed=3)
+        for _ in range(5):
+            obs, *_ = env.step(np.array([0.5, 0.3]))
+        cam = env.unwrapped.render_camera(320)
+        assert cam.shape == (320, 320, 3) and cam.dtype == np.uint8
+        assert env.unwrapped.render_camera(160).shape == (160, 160, 3)
+        # 5 x 5 blocks of the display image average to the 64 x 64 observation (same pose, intrinsics, light)
+        blocks = cam.reshape(64, 5, 64, 5, 3).mean(axis=(1, 3))
+        same = np.abs(blocks - obs["image"]).mean()
+        obs2, *_ = env.step(np.array([0.0, 1.0]))
+        env.step(np.array([0.0, 1.0]))
+        turned = np.abs(blocks - env.unwrapped.robot_camera()).mean()
+        assert same < 8.0 < turned
+    finally:
+        env.close()
+
+
+def test_pictures_never_change_observations() -> None:
+    """Top-down pictures and display renders between steps leave every observation and reward as they were."""
+    drawn, plain = gym.make("usan/JoinQueue-v0", render_mode="rgb_array"), gym.make("usan/JoinQueue-v0")
+    try:
+        (a, _), (b, _) = drawn.reset(seed=5), plain.reset(seed=5)
+        for k in range(8):
+            base = drawn.unwrapped
+            assert drawn.render().shape == base.render_top_down(plan=np.zeros((2, 2))).shape
+            base.render_camera(96)
+            base.scene_picture()
+            base.robot_camera()
+            for key in a:
+                np.testing.assert_array_equal(a[key], b[key])
+            action = np.array([0.4, 0.2 * (-1) ** k])
+            a, ra, *_ = drawn.step(action)
+            b, rb, *_ = plain.step(action)
+            assert ra == rb
+    finally:
+        drawn.close()
+        plain.close()
+
+
+def test_human_mode_without_a_display_says_so(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(display.sys, "platform", "linux")
+    monkeypatch.setattr(display, "window_factory", FakeWindow)
+    FakeWindow.made.clear()
+    with pytest.warns(NoDisplayWarning, match="DISPLAY.*rgb_array.*No frames will be shown"):
+        env = gym.make("usan/Hallway-v0", render_mode="human", observe=["goal"])
+    try:
+        env.reset(seed=0)
+        env.step(np.array([0.5, 0.0]))  # runs; nothing is shown and no window is made
+        assert env.render() is None and not FakeWindow.made
+    finally:
+        env.close()
+    with pytest.raises(DisplayUnavailableError, match="DISPLAY"):
+        TkWindow("usan-gym", 10)
+
+
+def test_human_mode_with_an_unreachable_display_names_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("DISPLAY", ":97")  # no X server answers there
+    if display.tkinter is None:
+        pytest.skip("no Tk in this Python")
+    with pytest.raises(DisplayUnavailableError, match="DISPLAY=':97'"):
+        TkWindow("usan-gym", 10)
+    env = gym.make("usan/Hallway-v0", render_mode="human", observe=["goal"])  # DISPLAY is set: no warning yet
+    try:
+        env.reset(seed=0)
+        with pytest.warns(NoDisplayWarning, match="DISPLAY=':97'"):
+            env.step(np.array([0.5, 0.0]))  # the first frame finds the window cannot open
+        env.step(np.array([0.5, 0.0]))  # and later ones are dropped quietly
+    finally:
+        env.close()
+
+
+class FakeWindow:
+    """Records what the env shows instead of opening a window."""
+
+    made: list[FakeWindow] = []
+
+    def __init__(self, title: str, fps: float) -> None:
+        self.title, self.fps, self.frames, self.closed = title, fps, [], False
+        FakeWindow.made.append(self)
+
+    def show(self, frame: np.ndarray) -> None:
+        self.frames.append(np.array(frame))
+
+    def close(self) -> None:
+        self.closed = True
+
+
+def test_human_mode_shows_top_down_and_camera_in_a_window(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("DISPLAY", ":0")
+    monkeypatch.setattr(display, "window_factory", FakeWindow)
+    FakeWindow.made.clear()
+    env = gym.make("usan/Hallway-v0", render_mode="human", observe=["goal"])
+    try:
+        env.reset(seed=0)
+        env.step(np.array([0.5, 0.0]))
+        assert env.render() is None
+        env.step(np.array([0.5, 0.0]))
+        (window,) = FakeWindow.made
+        assert window.title == "usan-gym: hallway" and window.fps == 10
+        assert len(window.frames) == 3  # each step and the explicit render
+        top = env.unwrapped.render_top_down()
+        frame = window.frames[-1]
+        # caption strip, then the top-down picture at the left and the camera at its right
+        caption = frame.shape[0] - max(top.shape[0], 160)
+        assert caption > 10 and frame.shape[1] == top.shape[1] + 2 + 160
+        np.testing.assert_array_equal(frame[caption : caption + top.shape[0], : top.shape[1]], top)
+    finally:
+        env.close()
+    assert window.closed
+
+
+# ------------------------------------------------------------------------------ animations
 
 
 def frames(n: int, shape: tuple[int, int] = (33, 47)) -> list[np.ndarray]:

@@ -12,10 +12,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from usan_gym import agents
 from usan_gym.agent import Agent, SensorSpec
 from usan_gym.agents import DwaAgent, RandomAgent, UsanAgent
-from usan_gym.agents.sb3 import MIXED_ENV_ID, Sb3Agent
-from usan_gym.envs.render import compose_side_by_side
+from usan_gym.envs.render import TopDownPicture
+from usan_gym.experiments.animation import FrameRecorder, planner_horizon
 from usan_gym.experiments.video import save_animation
 
 
@@ -32,11 +33,12 @@ class EpisodeRecord:
         outcome: success / collision_human / collision_obstacle / timeout.
         metrics: ``info["episode_metrics"]`` at the end.
         contexts: ``info["context"]`` at every step (reset included).
-        frames: Animation frames (top-down beside camera) when recorded.
+        frames: Animation frames (usan_gym.experiments.animation) when recorded.
         trace: Per-step records of the agent's decisions (the steps whose ``step_trace()`` is not empty)
             with the true context beside them.
         path: (T, 2) robot positions [m].
-        final_view: The last top-down picture when asked for (for trajectory plots).
+        final_view: The scene at the end without the robot and its path, with its extent, when asked
+            for (the trajectory figures draw the paths over it).
         wall_s: Wall-clock seconds of the episode.
     """
 
@@ -51,7 +53,7 @@ class EpisodeRecord:
     frames: list[np.ndarray] = field(default_factory=list)
     trace: list[dict[str, Any]] = field(default_factory=list)
     path: np.ndarray | None = None
-    final_view: np.ndarray | None = None
+    final_view: TopDownPicture | None = None
     wall_s: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
@@ -87,8 +89,9 @@ def _sb3(algo: str) -> Callable[[gym.Env, int], Agent]:
     """Factory of the shipped SB3 policy of ``algo`` for the env (its own, else the mixed-context one)."""
 
     def factory(env: gym.Env, seed: int) -> Agent:
-        env_id = env.spec.id if env.spec is not None else MIXED_ENV_ID
-        return Sb3Agent.pretrained(algo, env_id, seed=seed)
+        # agents.Sb3Agent loads on first use: stable-baselines3 and torch cost about a second to import
+        env_id = env.spec.id if env.spec is not None else "usan/MixedContext-v0"
+        return agents.Sb3Agent.pretrained(algo, env_id, seed=seed)
 
     return factory
 
@@ -126,13 +129,13 @@ def run_episode(env: gym.Env, agent: Agent, env_id: str, agent_name: str, seed: 
     ``step_trace()`` after each decision (kept when not empty).
 
     Args:
-        env: A usan-gym env (made with ``render_mode="rgb_array"`` when frames or views are recorded).
+        env: A usan-gym env (any render mode: frames and views are drawn on request).
         agent: The :class:`~usan_gym.agent.Agent`.
         env_id: Name for the record.
         agent_name: Name for the record.
         seed: Reset seed.
-        record_frames: Keep top-down + camera frames for an animation.
-        final_view: Keep the last top-down picture (with the path) for trajectory plots.
+        record_frames: Keep animation frames, one per state, each showing the decision taken in it.
+        final_view: Keep the scene at the end (no robot, no path) for trajectory plots.
     """
     started = time.perf_counter()
     obs, info = env.reset(seed=seed)
@@ -141,12 +144,8 @@ def run_episode(env: gym.Env, agent: Agent, env_id: str, agent_name: str, seed: 
     contexts, frames, trace = [info["context"]], [], []
     path = [base.state.robot_pose[:2].copy()]
     state, start, total, steps = None, True, 0.0, 0
-
-    def grab() -> None:
-        if record_frames:
-            frames.append(compose_side_by_side(env.render(), base.robot_camera()))
-
-    grab()
+    recorder = FrameRecorder(env, f"{agent_name} on {env_id}, seed {seed}", planner_horizon(agent)) \
+        if record_frames else None
     while True:
         agent.observe_info(info)
         action, state = agent.predict(obs, state=state, episode_start=np.array([start]), deterministic=True)
@@ -154,16 +153,19 @@ def run_episode(env: gym.Env, agent: Agent, env_id: str, agent_name: str, seed: 
         if decision:
             trace.append({"t": steps * base.dt, "context": info["context"],
                           "visual_context": info["visual_context"], **decision})
+        if recorder is not None:
+            frames.append(recorder.frame(obs, info, decision, action))
         start = False
         obs, reward, terminated, truncated, info = env.step(action)
         total += float(reward)
         steps += 1
         contexts.append(info["context"])
         path.append(base.state.robot_pose[:2].copy())
-        grab()
         if terminated or truncated:
             break
-    view = env.render() if final_view else None
+    if recorder is not None:
+        frames.append(recorder.frame(obs, info))
+    view = base.scene_picture() if final_view else None
     return EpisodeRecord(env_id, agent_name, seed, steps, total, info["outcome"], info["episode_metrics"], contexts,
                          frames, trace, np.asarray(path), view, time.perf_counter() - started)
 
