@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from usan_gym.agent import SensorSpec
+from usan_gym.agents.costmap import Costmap
 from usan_gym.agents.dwa import DwaAgent
 from usan_gym.agents.ros_dwa import RosDwaAgent
+from usan_gym.agents.social_layers import SOCIAL_LAYERS, passing_layer, proxemic_layer
 from usan_gym.geometry import integrate_unicycle, world_to_frame
 from usan_gym.types import RobotLimits
 
@@ -85,3 +87,28 @@ def test_a_goal_beyond_the_window_is_planned_to_through_it() -> None:
     action, _ = agent.predict(_obs(scan(np.zeros(3), DOOR), np.array([30.0, 0.0])))
     assert agent.step_trace() == {"status": "ok"}
     assert agent.limits.denormalize(action)[0] > 0.3  # drives on towards the door
+
+
+def test_social_layers_follow_social_navigation_layers() -> None:
+    cm = Costmap.from_scan(np.zeros((0, 2)))
+    person, walking_at_robot = np.array([[3.025, 0.025]]), np.array([[-1.0, 0.0]])  # at a cell centre
+    cm.add(proxemic_layer(cm, person, walking_at_robot))
+    ahead, behind, side = cm.cost_at(person + np.array([[-0.5, 0.0], [0.5, 0.0], [0.0, 0.5]]))
+    assert cm.cost_at(person[0]) == 77  # the amplitude at the person
+    assert ahead > behind == side  # elongated along the velocity (factor 1 + 5 |v|), round behind
+    assert behind == np.floor(77 * np.exp(-(0.5**2) / (2 * 0.25)))
+    passing = Costmap.from_scan(np.zeros((0, 2)))
+    passing.add(passing_layer(passing, person, walking_at_robot))
+    their_right, their_left = passing.cost_at(person + np.array([[0.0, 0.5], [0.0, -0.5]]))
+    assert their_right > 0 and their_left == 0  # the robot is pushed to its own right (y < 0)
+    assert np.all(proxemic_layer(cm, np.zeros((0, 2)), np.zeros((0, 2))) == 0)
+
+
+def test_social_dwa_keeps_right_of_an_oncoming_person() -> None:
+    person = np.array([3.0, 0.0, -0.8, 0.0, 0.3])  # x, y, vx, vy, ...: walking at the robot
+    obs = _obs(np.full(271, SENSORS.scan_range, dtype=np.float32), np.array([6.0, 0.0]))  # open space
+    obs["people"] = person[None, :].astype(np.float32)
+    obs["people_mask"] = np.array([1], dtype=np.int8)
+    social = RosDwaAgent(layers=SOCIAL_LAYERS)
+    _, omega = social.limits.denormalize(social.predict(obs)[0])
+    assert social.step_trace() == {"status": "ok"} and omega < 0  # turns right
