@@ -27,7 +27,7 @@ from usan_gym.agents.formation import FormationClassifier, group_people
 from usan_gym.agents.localization import ObjectTracker, integrate_odometry
 from usan_gym.agents.scene import PerceivedGroup, scan_to_points
 from usan_gym.agents.social_goals import group_circle
-from usan_gym.agents.usan_config import UsanConfig, ZoneGeometry
+from usan_gym.agents.usan_config import Thresholds, UsanConfig, ZoneGeometry
 from usan_gym.types import VISUAL_CONTEXTS, Context
 
 #: Where the visual context comes from: the CNN ("perceived") or the env's ground truth ("oracle").
@@ -133,6 +133,29 @@ def attended_zones(objects: np.ndarray, people: np.ndarray, geometry: ZoneGeomet
                  for i in np.flatnonzero(attended))
 
 
+def largest_group(positions: np.ndarray, thresholds: Thresholds) -> np.ndarray | None:
+    """Positions (n, 2) [m] of the largest single-linkage group of at least ``min_group_size`` people, or None."""
+    groups = [g for g in group_people(positions, thresholds.group_link_distance) if len(g) >= thresholds.min_group_size]
+    return positions[max(groups, key=len)] if groups else None
+
+
+def perceived_group(positions: np.ndarray, thresholds: Thresholds, formation: FormationClassifier
+                    ) -> tuple[Context | None, np.ndarray | None, float]:
+    """The largest sensed group's context by the formation SVM, its members and the SVM's confidence.
+
+    The context is None (no group, or the SVM below ``formation_confidence``); the members are None
+    without a group of ``min_group_size``. USAN's perception and the planner baselines' join goal
+    (:class:`usan_gym.agents.dwa.JoinGoal`) both use it.
+    """
+    members = largest_group(positions, thresholds)
+    if members is None:
+        return None, None, 0.0
+    label, confidence = formation.decision(members)
+    if confidence < thresholds.formation_confidence:
+        return None, members, confidence
+    return Context(label), members, confidence
+
+
 class Perception:
     """The perception stage: keeps the episode's state (odometry, CNN smoothing, tracked objects).
 
@@ -201,18 +224,13 @@ class Perception:
     def _group_context(self, positions: np.ndarray, info: Mapping[str, Any]
                        ) -> tuple[Context | None, np.ndarray | None, float]:
         """The largest sensed group's context (queue / o_formation), its members and the SVM's confidence."""
-        th = self.config.thresholds
-        groups = [g for g in group_people(positions, th.group_link_distance) if len(g) >= th.min_group_size]
-        if not groups:
+        if self.context_source != "oracle":
+            return perceived_group(positions, self.config.thresholds, self.formation)
+        members = largest_group(positions, self.config.thresholds)
+        if members is None:
             return None, None, 0.0
-        members = positions[max(groups, key=len)]
-        if self.context_source == "oracle":
-            truth = info.get("context")
-            return (Context(truth) if truth in ("queue", "o_formation") else None), members, 1.0
-        label, confidence = self.formation.decision(members)
-        if confidence < th.formation_confidence:
-            return None, members, confidence
-        return Context(label), members, confidence
+        truth = info.get("context")
+        return (Context(truth) if truth in ("queue", "o_formation") else None), members, 1.0
 
     def _zones(self, obs: Mapping[str, np.ndarray], people: np.ndarray) -> tuple[PerceivedZone, ...]:
         """Localize and track the objects, then the zones of the attended ones (none without detections)."""

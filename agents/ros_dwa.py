@@ -34,9 +34,10 @@ import numpy as np
 
 from usan_gym.agent import BaseAgent, SensorSpec
 from usan_gym.agents.costmap import INSCRIBED_INFLATED_OBSTACLE, Costmap, CostmapParams
+from usan_gym.agents.dwa import JoinGoal, LiteralGoal
 from usan_gym.agents.localization import integrate_odometry
 from usan_gym.agents.navfn import plan_path
-from usan_gym.agents.perception import goal_point, tracked_people
+from usan_gym.agents.perception import tracked_people
 from usan_gym.agents.planner import TrajectoryPlanner
 from usan_gym.agents.scene import scan_to_points
 from usan_gym.geometry import frame_to_world, world_to_frame
@@ -44,8 +45,6 @@ from usan_gym.types import RobotLimits
 
 #: A costmap layer: (costmap, people positions (P, 2), velocities (P, 2)) -> costs (n, n).
 Layer = Callable[[Costmap, np.ndarray, np.ndarray], np.ndarray]
-#: The goal a baseline pursues: (observation, odometry pose (3,)) -> robot-frame point (2,).
-GoalSource = Callable[[Mapping[str, np.ndarray], np.ndarray], np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -93,26 +92,28 @@ class RosDwaAgent(BaseAgent):
     Args:
         limits: The robot's limits (shared with the env).
         sensors: The robot's sensor geometry.
-        goal_source: Where to go (default: the observed goal).
+        goal_source: Where to go (default: :class:`~usan_gym.agents.dwa.LiteralGoal`; the runner's
+            ``ros_dwa`` and ``social_dwa`` rows use :class:`~usan_gym.agents.dwa.JoinGoal`).
         layers: Extra costmap layers (``social_dwa``: the proxemic and passing layers).
         params: dwa_local_planner's constants.
         costmap: The costmap's geometry (default: 10 x 10 m at 0.05 m, the robot's radius inscribed).
     """
 
     def __init__(self, limits: RobotLimits | None = None, sensors: SensorSpec | None = None,
-                 goal_source: GoalSource | None = None, layers: tuple[Layer, ...] = (),
+                 goal_source: LiteralGoal | JoinGoal | None = None, layers: tuple[Layer, ...] = (),
                  params: DwaParams | None = None, costmap: CostmapParams | None = None) -> None:
         self.limits = limits or RobotLimits()
         self.sensors = sensors or SensorSpec()
         self.params = params or DwaParams()
         self.costmap_params = costmap or CostmapParams(inscribed_radius=self.limits.radius)
-        self.goal_source = goal_source or (lambda obs, odom: goal_point(obs["goal"]))
+        self.goal_source = goal_source or LiteralGoal()
         self.layers = tuple(layers)
         self.planner = TrajectoryPlanner(self.limits, horizon=self.params.sim_time, allow_reverse=False)
         self.reset()
 
     def reset(self) -> None:
-        """Forget the episode: odometry, the held plan, the trace."""
+        """Forget the episode: odometry, the held plan, the goal source's held goal, the trace."""
+        self.goal_source.reset()
         self._odom = np.zeros(3)
         self._plan_odom: np.ndarray | None = None
         self._step = 0
