@@ -102,15 +102,20 @@ AGENT_FACTORIES: dict[str, Callable[[gym.Env, int], Agent]] = {
     "usan_oracle": lambda env, seed: _usan(env, seed, context_source="oracle"),
     "usan_weighted_sum": lambda env, seed: _usan(env, seed, method="weighted_sum"),
     "usan_all_objectives": lambda env, seed: _usan(env, seed, all_objectives=True),
-    "dwa": _dwa,
+    # The planner baselines go for USAN's join goal in JoinGroup / JoinQueue; dwa_literal_goal for the literal goal.
+    "dwa": lambda env, seed: DwaAgent(env.unwrapped.limits, _sensors(env), agents.JoinGoal()),
+    "dwa_literal_goal": _dwa,
+    "ros_dwa": lambda env, seed: agents.RosDwaAgent(env.unwrapped.limits, _sensors(env), agents.JoinGoal()),
+    "social_dwa": lambda env, seed: agents.RosDwaAgent(env.unwrapped.limits, _sensors(env), agents.JoinGoal(),
+                                                       agents.SOCIAL_LAYERS),
     "ppo": _sb3("ppo"),
     "sac": _sb3("sac"),
     "random": _random,
 }
 
 #: What ``usan-gym evaluate`` runs by default.
-DEFAULT_AGENTS: tuple[str, ...] = ("usan", "usan_oracle", "usan_weighted_sum", "usan_all_objectives", "dwa", "ppo",
-                                   "sac")
+DEFAULT_AGENTS: tuple[str, ...] = ("usan", "usan_oracle", "usan_weighted_sum", "usan_all_objectives", "dwa",
+                                   "dwa_literal_goal", "ros_dwa", "social_dwa", "ppo", "sac")
 
 
 def make_agent(name: str, env: gym.Env, seed: int) -> Agent:
