@@ -80,10 +80,25 @@ def distance_along(points: np.ndarray, plan: np.ndarray) -> tuple[np.ndarray, np
 
 
 def window_goal(goal: np.ndarray, costmap: Costmap, inset: float = 0.3) -> np.ndarray:
-    """The goal, or its straight-line projection onto the window, ``inset`` [m] inside the border."""
+    """What navfn is asked for: the goal itself when inside the window, else a free point near the border.
+
+    A goal beyond the window is projected along the straight line onto the window, ``inset`` [m] inside
+    its border; when that cell is inscribed / lethal (a wall), the nearest passable cell to it is taken.
+    A goal inside the window is returned as it is (on an obstacle, navfn then reports no path).
+    """
     half = 0.5 * costmap.params.size - inset
-    scale = max(float(np.max(np.abs(goal))) / half, 1.0)
-    return goal / scale
+    scale = float(np.max(np.abs(goal))) / half
+    if scale <= 1.0:
+        return goal
+    target = goal / scale
+    if costmap.cost_at(target) < INSCRIBED_INFLATED_OBSTACLE:
+        return target
+    centres = costmap.cell_centres()
+    free = costmap.costs < INSCRIBED_INFLATED_OBSTACLE
+    if not np.any(free):
+        return target
+    candidates = centres[free]
+    return candidates[int(np.argmin(np.linalg.norm(candidates - target, axis=1)))]
 
 
 class RosDwaAgent(BaseAgent):

@@ -8,7 +8,7 @@ import pytest
 from usan_gym.agent import SensorSpec
 from usan_gym.agents.costmap import Costmap
 from usan_gym.agents.dwa import DwaAgent
-from usan_gym.agents.ros_dwa import RosDwaAgent
+from usan_gym.agents.ros_dwa import RosDwaAgent, window_goal
 from usan_gym.agents.social_layers import SOCIAL_LAYERS, passing_layer, proxemic_layer
 from usan_gym.geometry import integrate_unicycle, world_to_frame
 from usan_gym.types import RobotLimits
@@ -112,3 +112,11 @@ def test_social_dwa_keeps_right_of_an_oncoming_person() -> None:
     social = RosDwaAgent(layers=SOCIAL_LAYERS)
     _, omega = social.limits.denormalize(social.predict(obs)[0])
     assert social.step_trace() == {"status": "ok"} and omega < 0  # turns right
+
+
+def test_a_far_goal_behind_a_wall_at_the_window_border_is_planned_to_a_free_cell_near_it() -> None:
+    wall = np.stack([np.full(200, 4.7), np.linspace(-1.0, 1.0, 200)], axis=1)  # across the projection
+    cm = Costmap.from_scan(wall)
+    target = window_goal(np.array([20.0, 0.0]), cm)
+    assert cm.cost_at(target) < 253 and np.linalg.norm(target - [4.7, 0.0]) < 1.5
+    assert window_goal(np.array([3.0, 1.0]), cm) == pytest.approx([3.0, 1.0])  # inside: the goal itself
