@@ -11,10 +11,10 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from usan_gym.cli import bench, context, evaluate, formation, report, run, train
+from usan_gym.cli import bench, context, evaluate, formation, plot, report, run, train
 
 #: The command-group modules, in the order their commands are listed.
-COMMAND_MODULES = (formation, train, context, run, evaluate, report, bench)
+COMMAND_MODULES = (formation, train, context, run, evaluate, report, plot, bench)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -18,7 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 from usan_gym.experiments.jobs import Job, run_local
-from usan_gym.experiments.plots import plot_timelines, plot_trajectories
+from usan_gym.experiments.plots import MAX_TRAJECTORY_PANELS, plot_timelines, plot_trajectories
 from usan_gym.experiments.ray_backend import run_ray
 from usan_gym.experiments.runner import EpisodeRecord
 
@@ -124,7 +124,9 @@ def evaluate(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed:
         show_progress: tqdm progress bar.
         trace_env: The env whose first episode records the agents' decision traces for the timeline plot.
     """
-    jobs = [Job(e, a, seed + k, keep_view=(k == 0), keep_trace=(k == 0 and e == trace_env))
+    # One scene picture per (env, seed) shown in the trajectory figures: the first agent's.
+    jobs = [Job(e, a, seed + k, keep_view=(a == agents[0] and k < MAX_TRAJECTORY_PANELS),
+                keep_trace=(k == 0 and e == trace_env))
             for e in env_ids for a in agents for k in range(episodes)]
     progress = (lambda it: tqdm(it, total=len(jobs), desc="episodes", unit="ep")) if show_progress else None
     if backend == "local":
