@@ -7,15 +7,17 @@ What ROS users run as ``move_base`` with ``navfn`` and ``dwa_local_planner``, fr
    layers of ``social_navigation_layers`` (:mod:`usan_gym.agents.social_layers`);
 2. the global plan: navfn's Dijkstra (:mod:`usan_gym.agents.navfn`), replanned every ``replan_every``
    control steps (1 s) and held in the odometry frame in between; a goal outside the window is planned
-   to (the window being the only map) through the window's point on the straight line to it, 0.3 m in;
+   to (the window being the only map) through the window's point on the straight line to it, 0.3 m in
+   (:func:`window_goal`);
 3. DWA with dwa_local_planner's critics and defaults (``dwa_planner.cpp``: each map-grid critic's
    scale is ``resolution * bias`` on a distance counted in cells, i.e. ``bias`` per metre):
    ``path_distance_bias`` 32 x (distance of the trajectory's end to the plan) + the same bias x
    (distance of its forward point, ``forward_point_distance`` 0.325 m ahead along the end heading, to
-   the plan: the alignment critic, off within that distance of the goal) + ``goal_distance_bias`` 24 x
-   (distance of the end and of the forward point to the local goal along the plan: the goal and
-   goal-front critics) + ``occdist_scale`` 0.01 x (the maximum costmap cost along the trajectory;
-   ``obstacle_cost_function``: trajectories through inscribed / lethal cells are dropped);
+   the plan shifted as far forward along its own heading: the alignment critic, off within that
+   distance of the goal) + ``goal_distance_bias`` 24 x (distance of the end to the local goal along
+   the plan, and of the forward point to the shifted plan's end: the goal and goal-front critics)
+   + ``occdist_scale`` 0.01 x (the maximum costmap cost along the trajectory; ``obstacle_cost_function``:
+   trajectories through inscribed / lethal cells are dropped);
    ``sim_time`` 1.7 s; the sampler and arcs are :class:`~usan_gym.agents.planner.TrajectoryPlanner`'s.
    MapGrid's 4-connected cell distances are taken as Euclidean distances to the plan's cells.
 
@@ -199,8 +201,12 @@ class RosDwaAgent(BaseAgent):
         along = costmap.cost_at(poses[..., :2]).astype(np.float64)
         end = poses[:, -1, :2]
         nose = end + p.forward_point_distance * np.stack([np.cos(poses[:, -1, 2]), np.sin(poses[:, -1, 2])], axis=1)
+        tangent = np.gradient(plan, axis=0)
+        tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-9)
         path_end, goal_end = distance_along(end, plan)
-        path_nose, goal_nose = distance_along(nose, plan)
+        # The forward point is scored against the plan shifted forward_point_distance along its heading
+        # (dwa_planner.cpp's front_global_plan), its end then lying that far beyond the goal.
+        path_nose, goal_nose = distance_along(nose, plan + p.forward_point_distance * tangent)
         align = 0.0 if goal_distance <= p.forward_point_distance else 1.0
         cost = (p.path_distance_bias * (path_end + align * path_nose) + p.goal_distance_bias * (goal_end + goal_nose)
                 + p.occdist_scale * along.max(axis=1))
