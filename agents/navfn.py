@@ -6,8 +6,9 @@ the search is ``scipy.sparse.csgraph.dijkstra`` on the 8-connected grid graph (b
 edge from cell a to a neighbour b weighing ``|a - b| (c_a + c_b) / 2`` (``|a - b|`` = 1 or sqrt 2 cells;
 navfn interpolates a potential on 4 neighbours, the 8-connected graph is its well-kept counterpart).
 
-Bad requests give ``None`` ("no path"), never an exception: a start or goal outside the grid, a start or
-goal on an obstacle (a person standing on the goal), a goal not connected to the start.
+Bad requests give ``None`` ("no path"), never an exception: a start or goal outside the grid, a goal on
+an obstacle (a person standing on the goal), a goal not connected to the start. The start cell itself is
+cleared first, as navfn_ros's ``clearRobotCell`` does.
 """
 
 from __future__ import annotations
@@ -60,15 +61,16 @@ def plan_path(costmap: Costmap, start: np.ndarray, goal: np.ndarray) -> np.ndarr
     if not np.all(inside):
         return None
     n = costmap.params.cells
-    passable = np.isfinite(cell_costs(costmap.costs))
     (sx, sy), (gx, gy) = cells
-    if not (passable[sy, sx] and passable[gy, gx]):
+    costs = costmap.costs.copy()
+    costs[sy, sx] = 0  # navfn_ros clears the robot's own cell (clearRobotCell)
+    if costs[gy, gx] >= INSCRIBED_INFLATED_OBSTACLE:
         return None
     # lazy: scipy's submodules cost ~0.2 s to import; loaded on first use
     from scipy.sparse.csgraph import dijkstra
 
     s, g = int(sy * n + sx), int(gy * n + gx)
-    dist, pred = dijkstra(grid_graph(costmap.costs), directed=False, indices=s, return_predecessors=True)
+    dist, pred = dijkstra(grid_graph(costs), directed=False, indices=s, return_predecessors=True)
     if not np.isfinite(dist[g]):
         return None
     nodes = [g]
