@@ -243,11 +243,16 @@ def frame_text(title: str, info: Mapping[str, Any], decision: Mapping[str, Any] 
 TEXT_LINES: int = 5
 
 
-def text_panel(lines: Sequence[str], width: int) -> np.ndarray:
-    """The text lines wrapped to ``width`` [px], as (H, width, 3) uint8 of a fixed H (:data:`TEXT_LINES` lines)."""
-    image = Image.new("RGB", (width, 12 + TEXT_LINES * LINE_HEIGHT), PAD_COLOR)
+def text_panel(lines: Sequence[str], width: int, height: int | None = None) -> np.ndarray:
+    """The text lines wrapped to ``width`` [px], as (height, width, 3) uint8.
+
+    ``height`` defaults to :data:`TEXT_LINES` lines; wrapped lines that do not fit are dropped.
+    """
+    height = 12 + TEXT_LINES * LINE_HEIGHT if height is None else height
+    image = Image.new("RGB", (width, height), PAD_COLOR)
     draw = ImageDraw.Draw(image)
-    wrapped = [w for line in lines for w in _wrap(line, TEXT_SIZE, width - 16)][:TEXT_LINES]
+    room = max(1, (height - 12) // LINE_HEIGHT)
+    wrapped = [w for line in lines for w in _wrap(line, TEXT_SIZE, width - 16)][:room]
     for i, line in enumerate(wrapped):
         draw_label(draw, (8, 8 + i * LINE_HEIGHT), line, TEXT_SIZE, fill=TEXT_COLOR, halo=None)
     return np.asarray(image).copy()
@@ -284,8 +289,8 @@ def is_wide(top: np.ndarray) -> bool:
     return top.shape[1] >= 1.6 * top.shape[0]
 
 
-def _stack(panes: Sequence[np.ndarray], vertical: bool) -> np.ndarray:
-    """Panes one under (or beside) the other, left (top) aligned on white, divided by dark lines."""
+def _stack(panes: Sequence[np.ndarray], vertical: bool, center: bool = False) -> np.ndarray:
+    """Panes one under (or beside) the other on white, divided by dark lines, left (top) aligned or centred."""
     axis = 0 if vertical else 1
     size = sum(p.shape[axis] for p in panes) + SEPARATOR * (len(panes) - 1)
     other = max(p.shape[1 - axis] for p in panes)
@@ -300,9 +305,11 @@ def _stack(panes: Sequence[np.ndarray], vertical: bool) -> np.ndarray:
             at += SEPARATOR
         h, w = pane.shape[:2]
         if vertical:
-            out[at : at + h, :w] = pane
+            c = (other - w) // 2 if center else 0
+            out[at : at + h, c : c + w] = pane
         else:
-            out[:h, at : at + w] = pane
+            r = (other - h) // 2 if center else 0
+            out[r : r + h, at : at + w] = pane
         at += pane.shape[axis]
     return out
 
@@ -316,8 +323,10 @@ def compose_frame(top: np.ndarray, camera: np.ndarray, lines: Sequence[str]) -> 
     top, camera = to_rgb(top, "compose_frame: top"), to_rgb(camera, "compose_frame: camera")
     if is_wide(top):
         width = max(PANEL_WIDTH, top.shape[1] - camera.shape[1] - SEPARATOR)
-        right = _stack([text_panel(lines, width), legend_panel(width)], vertical=True)
-        return _stack([top, _stack([camera, right], vertical=False)], vertical=True)
+        legend = legend_panel(width)
+        text = text_panel(lines, width, max(camera.shape[0] - legend.shape[0] - SEPARATOR, 12 + 3 * LINE_HEIGHT))
+        return _stack([top, _stack([camera, _stack([text, legend], vertical=True)], vertical=False)],
+                      vertical=True, center=True)
     row = _stack([top, _stack([camera, legend_panel(camera.shape[1])], vertical=True)], vertical=False)
     return _stack([row, text_panel(lines, row.shape[1])], vertical=True)
 
@@ -336,13 +345,21 @@ class FrameRecorder:
         self.base = env.unwrapped
         self.title = title
         self.horizon = horizon
+        self._last: Mapping[str, Any] | None = None
 
     def frame(self, observation: Mapping[str, np.ndarray], info: Mapping[str, Any],
               decision: Mapping[str, Any] | None = None, action: np.ndarray | None = None) -> np.ndarray:
-        """The frame of the current state, with the decision taken in it (None at the episode's end)."""
+        """The frame of the current state with the decision taken in it.
+
+        None at the episode's end: the text keeps the last decision's contexts and objectives, and
+        no trajectory is drawn.
+        """
         base = self.base
         state = base.state
         plan = planned_path(state.robot_pose, decision, action, base.limits, self.horizon)
+        if decision is None:
+            decision = self._last
+        self._last = decision
         top = base.render_top_down(plan=plan)
         image = observation.get("image")
         camera = camera_pane(base.render_camera(CAMERA_HEIGHT), image if image is not None else base.robot_camera(),
