@@ -152,6 +152,21 @@ def queue_tail(positions: np.ndarray, active: np.ndarray, members: list[int], se
     return queue_tail_goal(np.asarray(positions, dtype=np.float64)[idx], axis, spacing, service_point)
 
 
+def _first_fit(mask: np.ndarray, h: int, w: int) -> tuple[int, int] | None:
+    """Top-left (row, col) of the first ``h x w`` box (top row first, then leftmost) wholly inside ``mask``.
+
+    One summed-area table tests every position at once; None when no box fits.
+    """
+    rows, cols = mask.shape
+    if h > rows or w > cols:
+        return None
+    table = np.zeros((rows + 1, cols + 1), dtype=np.int32)
+    table[1:, 1:] = mask.astype(np.int32).cumsum(axis=0).cumsum(axis=1)
+    inside = table[h:, w:] - table[:-h, w:] - table[h:, :-w] + table[:-h, :-w]
+    hits = np.argwhere(inside == h * w)
+    return None if hits.size == 0 else (int(hits[0, 0]), int(hits[0, 1]))
+
+
 class TopDownRenderer:
     """Renders a layout and world states as top-down RGB images (see module docstring).
 
@@ -243,10 +258,13 @@ class TopDownRenderer:
             if box.kind == "floor":
                 self._polygon(draw, box.footprint(), fill=(*unit_to_rgb(box.color), alpha))
         self._draw_corridors(draw)
-        self._draw_regions(draw)
+        for region in self.layout.regions:
+            color = CONTEXT_COLORS.get(region.context, CONTEXT_COLORS[Context.OTHER])
+            self._polygon(draw, region.polygon, fill=None, outline=color, width=1)
         for box in self.layout.boxes:
             if box.kind != "floor":
                 self._draw_box(draw, box)
+        self._draw_region_labels(draw)
         self._draw_waypoints(draw)
         self._draw_scale_bar(draw)
         return image
@@ -256,41 +274,26 @@ class TopDownRenderer:
         """Fill (and outline) a world polygon (n, 2) [m]."""
         draw.polygon(self._px(polygon).ravel().tolist(), fill=fill, outline=outline, width=width)
 
-    def _draw_regions(self, draw: ImageDraw.ImageDraw) -> None:
-        """Each context region as a thin outline with its context's name inside its topmost visible part."""
-        taken: list[tuple[float, float, float, float]] = []
+    def _draw_region_labels(self, draw: ImageDraw.ImageDraw) -> None:
+        """Each context region's name at the top left of its visible floor, clear of boxes and other labels."""
+        solid = Image.new("1", (self.width, self.height), 0)
+        for b in self.layout.boxes:
+            if b.collides:
+                ImageDraw.Draw(solid).polygon(self._px(b.footprint()).ravel().tolist(), fill=1)
+        free = ~np.asarray(solid)
+        m = int(round(MARGIN * self.pixels_per_metre))
+        free[:m], free[self.height - m :], free[:, :m], free[:, self.width - m :] = False, False, False, False
         for region in self.layout.regions:
             color = CONTEXT_COLORS.get(region.context, CONTEXT_COLORS[Context.OTHER])
-            self._polygon(draw, region.polygon, fill=None, outline=color, width=1)
             label = f"{region.context.value} region"
-            box = self._label_box(region.polygon, label, taken)
-            if box is not None:
-                taken.append(box)
-                draw_label(draw, (box[0], box[1]), label, LABEL_SIZE - 1, fill=color, anchor="lt")
-
-    def _label_box(self, polygon: np.ndarray, label: str, taken: list[tuple[float, float, float, float]]
-                   ) -> tuple[float, float, float, float] | None:
-        """Where a region's label goes: (u0, v0, u1, v1) [px] at the top left of its visible area, clear of others.
-
-        The first row of the polygon's pixels inside the scene (the picture less its margin), its
-        leftmost pixel, moved right and down by 4 px, kept inside the picture and moved down below
-        any label already placed that it overlaps; None when the region is not in the scene.
-        """
-        mask = Image.new("1", (self.width, self.height), 0)
-        ImageDraw.Draw(mask).polygon(self._px(polygon).ravel().tolist(), fill=1)
-        inside = np.asarray(mask).copy()
-        m = int(round(MARGIN * self.pixels_per_metre))
-        inside[:m], inside[self.height - m :], inside[:, :m], inside[:, self.width - m :] = False, False, False, False
-        rows, cols = np.nonzero(inside)
-        if rows.size == 0:
-            return None
-        w, h = text_size(label, LABEL_SIZE - 1)
-        u = float(min(cols[rows == rows.min()].min() + 4, self.width - w - 2))
-        v = float(rows.min() + 4)
-        for u0, v0, u1, v1 in taken:
-            if u < u1 + 8 and u + w + 8 > u0 and v < v1 and v + h > v0:
-                v = v1 + 2
-        return u, v, u + w, v + h
+            mask = Image.new("1", (self.width, self.height), 0)
+            ImageDraw.Draw(mask).polygon(self._px(region.polygon).ravel().tolist(), fill=1)
+            w, h = text_size(label, LABEL_SIZE - 1)
+            corner = _first_fit(np.asarray(mask) & free, h + 4, w + 4)
+            if corner is not None:
+                r, c = corner
+                free[r : r + h + 4, c : c + w + 4] = False
+                draw_label(draw, (c + 2, r + 2), label, LABEL_SIZE - 1, fill=color, anchor="lt")
 
     def _draw_box(self, draw: ImageDraw.ImageDraw, box: Box) -> None:
         """Draw a colliding box: fixed colour by kind; artworks in their own colour with a frame."""
