@@ -17,7 +17,7 @@ from PIL import Image
 
 from usan_gym.agents.sb3 import Sb3Agent, model_name, models_dir
 from usan_gym.experiments.runner import EpisodeRecord, make_agent, run_episode
-from usan_gym.types import VISUAL_CONTEXTS
+from usan_gym.types import VISUAL_CONTEXTS, Context
 
 
 def pyplot() -> Any:
@@ -151,11 +151,31 @@ def plot_trajectories(records: Sequence[EpisodeRecord], out: Path) -> list[Path]
     return paths
 
 
+def _context_panel(ax: Any, t: np.ndarray, trace: Sequence[dict[str, Any]]) -> None:
+    """True context (solid), the agent's visual context (dashed) and its sensed group (dots) on one axis."""
+    order = [c.value for c in Context]
+    seen = {row.get(key) for row in trace for key in ("context", "visual", "group")}
+    contexts = [c for c in order if c in seen]
+    ax.step(t, [contexts.index(row["context"]) for row in trace], where="post", color="black", lw=1.6, label="true")
+    if any(row.get("visual") in contexts for row in trace):
+        visual = [contexts.index(row["visual"]) if row.get("visual") in contexts else np.nan for row in trace]
+        ax.step(t, np.asarray(visual, dtype=float) + 0.12, where="post", color="tab:orange", lw=1.2, ls="--",
+                label="perceived (visual)")
+    group = np.array([contexts.index(row["group"]) if row.get("group") in contexts else np.nan for row in trace])
+    if np.isfinite(group).any():
+        ax.plot(t, group - 0.12, ".", ms=2.5, color="tab:purple", label="perceived group")
+    ax.set_yticks(range(len(contexts)), contexts, fontsize=8)
+    ax.set_ylim(-0.6, len(contexts) - 0.4)
+    ax.set_ylabel("context", fontsize=8)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left", ncol=3)
+
+
 def plot_timelines(records: Sequence[EpisodeRecord], out: Path) -> list[Path]:
     """The paper's Fig. 7, measured, for each traced episode.
 
-    Active objectives over time with the true context underneath, and the perceived context
-    probabilities.
+    Active objectives over time; the true context with the agent's perceived visual context and
+    group under them; the visual classifier's probabilities.
     """
     plt = pyplot()
 
@@ -165,27 +185,26 @@ def plot_timelines(records: Sequence[EpisodeRecord], out: Path) -> list[Path]:
             continue
         t = np.array([row["t"] for row in r.trace])
         names = list(dict.fromkeys(n for row in r.trace for n in row.get("objectives", [])))
-        contexts = list(dict.fromkeys(row["context"] for row in r.trace))
         has_probs = any("probs" in row for row in r.trace)
-        fig, axes = plt.subplots(3 if has_probs else 2, 1, figsize=(10, 6), sharex=True,
-                                 gridspec_kw={"height_ratios": [3, 1, 2] if has_probs else [3, 1]})
+        fig, axes = plt.subplots(3 if has_probs else 2, 1, figsize=(10, 6.5), sharex=True,
+                                 gridspec_kw={"height_ratios": [3, 1.6, 1.8] if has_probs else [3, 1.6]})
+        colors = plt.get_cmap("tab10")
         for i, name in enumerate(names):
             on = np.array([name in row.get("objectives", []) for row in r.trace])
-            axes[0].fill_between(t, i - 0.4, i + 0.4, where=on, step="post", alpha=0.8)
-        axes[0].set_yticks(range(len(names)), names)
-        axes[0].set_title(f"{r.env_id} {r.agent} seed {r.seed}: active objectives")
-        idx = np.array([contexts.index(row["context"]) for row in r.trace])
-        axes[1].step(t, idx, where="post")
-        axes[1].set_yticks(range(len(contexts)), contexts)
-        axes[1].set_ylabel("true")
+            axes[0].fill_between(t, i - 0.4, i + 0.4, where=on, step="post", alpha=0.85, color=colors(i % 10))
+        axes[0].set_yticks(range(len(names)), names, fontsize=8)
+        axes[0].set_title(f"{r.env_id} {r.agent} seed {r.seed}: active objectives", fontsize=10)
+        _context_panel(axes[1], t, r.trace)
         if has_probs:
-
             probs = np.array([row.get("probs", [np.nan] * 4) for row in r.trace], dtype=float)
             for k, c in enumerate(VISUAL_CONTEXTS):
-                axes[2].plot(t, probs[:, k], label=c.value)
-            axes[2].set_ylabel("p(context)")
-            axes[2].legend(fontsize=7, loc="upper right")
-        axes[-1].set_xlabel("time [s]")
+                axes[2].plot(t, probs[:, k], label=c.value, lw=1.2)
+            axes[2].set_ylabel("p(context)", fontsize=8)
+            axes[2].set_ylim(-0.03, 1.03)
+            axes[2].legend(fontsize=7, loc="upper right", ncol=2)
+        for ax in axes:
+            ax.tick_params(labelsize=7)
+        axes[-1].set_xlabel("time [s]", fontsize=8)
         paths.append(_save_figure(fig, out / f"timeline_{r.env_id.split('/')[1]}_{r.agent}_seed{r.seed}.png"))
     return paths
 
