@@ -16,6 +16,7 @@ import numpy as np
 from PIL import Image
 
 from usan_gym.agents.sb3 import Sb3Agent, model_name, models_dir
+from usan_gym.envs.render import TopDownPicture
 from usan_gym.experiments.runner import EpisodeRecord, make_agent, run_episode
 from usan_gym.types import VISUAL_CONTEXTS, Context
 
@@ -75,12 +76,20 @@ OUTCOME_MARKERS: dict[str, str] = {"success": "o", "collision_human": "X", "coll
 
 
 def _grid(panels: int, aspect: float) -> tuple[int, int]:
-    """(rows, columns) of small multiples of pictures ``aspect`` = width / height: wide ones one a row."""
-    cols = max(1, min(panels, int(3.6 // max(aspect, 0.8))))
-    return -(-panels // cols), cols
+    """Balanced (rows, columns) of small multiples of pictures ``aspect`` = width / height (wide ones fewer a row)."""
+    most = 3 if aspect < 1.6 else 2 if aspect < 3.0 else 1
+    rows = -(-panels // most)
+    return rows, -(-panels // rows)
 
 
-def _trajectory_panel(ax: Any, records: Sequence[EpisodeRecord], colors: dict[str, Any]) -> None:
+def _union_extent(views: Sequence[TopDownPicture]) -> tuple[float, float, float, float]:
+    """The smallest (x_left, x_right, y_bottom, y_top) [m] holding every picture's extent."""
+    e = np.array([v.extent for v in views])
+    return float(e[:, 0].min()), float(e[:, 1].max()), float(e[:, 2].min()), float(e[:, 3].max())
+
+
+def _trajectory_panel(ax: Any, records: Sequence[EpisodeRecord], colors: dict[str, Any],
+                      extent: tuple[float, float, float, float] | None) -> None:
     """One seed: the scene picture in metres, every agent's path, its end marked by outcome, a legend."""
     view = next((r.final_view for r in records if r.final_view is not None), None)
     if view is not None:
@@ -89,31 +98,32 @@ def _trajectory_panel(ax: Any, records: Sequence[EpisodeRecord], colors: dict[st
         if r.path is None or len(r.path) == 0:
             continue
         xy = np.asarray(r.path, dtype=np.float64)
-        ax.plot(xy[:, 0], xy[:, 1], color=colors[r.agent], lw=1.6, alpha=0.95, label=f"{r.agent}: {r.outcome}")
-        ax.plot(xy[-1, 0], xy[-1, 1], marker=OUTCOME_MARKERS.get(r.outcome, "o"), ms=6, color=colors[r.agent],
-                mec="black", mew=0.6, ls="none")
+        marker = OUTCOME_MARKERS.get(r.outcome, "o")
+        ax.plot(xy[:, 0], xy[:, 1], color=colors[r.agent], lw=1.5, alpha=0.95, marker=marker, markevery=[len(xy) - 1],
+                ms=6, mec="black", mew=0.6, label=f"{r.agent}: {r.outcome}")
     if records and records[0].path is not None and len(records[0].path):
         start = np.asarray(records[0].path)[0]
         ax.plot(start[0], start[1], marker="^", ms=7, color="white", mec="black", ls="none")
-    if view is not None:
-        ax.set_xlim(view.extent[0], view.extent[1])
-        ax.set_ylim(view.extent[2], view.extent[3])
+    if extent is not None:
+        ax.set_xlim(extent[0], extent[1])
+        ax.set_ylim(extent[2], extent[3])
     ax.set_aspect("equal")
     ax.set_title(f"seed {records[0].seed}", fontsize=9)
     ax.set_xlabel("x [m]", fontsize=8)
     ax.set_ylabel("y [m]", fontsize=8)
     ax.tick_params(labelsize=7)
-    ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, frameon=False,
-              handlelength=1.5, columnspacing=1.0)
+    ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False,
+              handlelength=2.0, columnspacing=0.8, labelspacing=0.25)
 
 
 def trajectory_figure(records: Sequence[EpisodeRecord]) -> Any:
     """The figure of one env: per seed (at most :data:`MAX_TRAJECTORY_PANELS`) a panel of every agent's path.
 
     Each panel shows the scene (walls, people and their zones at the end of the first episode that
-    kept its view; ``EpisodeRecord.final_view``) in metres, each agent's path in its colour ending
-    in a marker of its outcome (o success, X collision, square timeout), the start as a white
-    triangle, and a legend with each agent's outcome. Panels form a grid (wide scenes one a row).
+    kept its view; ``EpisodeRecord.final_view``) in metres, on axes shared by every panel, each
+    agent's path in its colour ending in a marker of its outcome (o success, X collision, square
+    timeout), the start as a white triangle, and a legend with each agent's outcome. Panels form a
+    balanced grid (wide scenes fewer a row).
 
     Returns:
         The matplotlib figure (the caller saves and closes it).
@@ -124,15 +134,16 @@ def trajectory_figure(records: Sequence[EpisodeRecord]) -> Any:
     agents = list(dict.fromkeys(r.agent for r in records))
     seeds = list(dict.fromkeys(r.seed for r in records))[:MAX_TRAJECTORY_PANELS]
     colors = _agent_colors(agents)
-    view = next((r.final_view for r in records if r.final_view is not None), None)
-    aspect = 1.0 if view is None else (view.extent[1] - view.extent[0]) / (view.extent[3] - view.extent[2])
+    views = [r.final_view for r in records if r.final_view is not None and r.seed in seeds]
+    extent = _union_extent(views) if views else None
+    aspect = 1.0 if extent is None else (extent[1] - extent[0]) / (extent[3] - extent[2])
     rows, cols = _grid(len(seeds), aspect)
-    panel_w = 3.6 if aspect < 1.6 else 9.0
-    legend_h = 0.22 * ((len(agents) + 1) // 2) + 0.5
+    panel_w = 3.4 if aspect < 1.6 else 6.0 if aspect < 3.0 else 10.0
+    legend_h = 0.14 * ((len(agents) + 1) // 2) + 0.15
     fig, axes = plt.subplots(rows, cols, squeeze=False,
-                             figsize=(panel_w * cols, rows * (panel_w / max(aspect, 0.5) + legend_h)))
+                             figsize=(panel_w * cols + 0.3, rows * ((panel_w - 0.6) / aspect + 0.75 + legend_h) + 0.4))
     for ax, seed in zip(axes.flat, seeds, strict=False):
-        _trajectory_panel(ax, [r for r in records if r.seed == seed], colors)
+        _trajectory_panel(ax, [r for r in records if r.seed == seed], colors, extent)
     for ax in axes.flat[len(seeds):]:
         ax.axis("off")
     first = next((r.agent for r in records if r.final_view is not None), agents[0])
