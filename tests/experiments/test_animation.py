@@ -64,9 +64,9 @@ def test_camera_pane_draws_detections_and_the_observation_inset() -> None:
     assert tuple(pane[200, 80]) == person  # the left edge of the box u in [0.25, 0.5], v in [0.5, 0.75]
     assert tuple(pane[200, 120]) == (90, 90, 90)  # its inside is left alone
     assert not np.all(pane[10:20, 2:20] == DETECTION_COLORS[0], axis=-1).any()  # the masked row is not drawn
-    # the inset: the observation at twice its size in the top right corner
+    # the inset: the observation at twice its size in the bottom right corner
     size = 64 * INSET_SCALE
-    inset = pane[6 : 6 + size, 320 - size - 6 : 320 - 6]
+    inset = pane[320 - size - 6 : 320 - 6, 320 - size - 6 : 320 - 6]
     np.testing.assert_array_equal(inset[:, : size // 2], np.broadcast_to([250, 0, 0], (size, size // 2, 3)))
 
 

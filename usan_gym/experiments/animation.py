@@ -6,7 +6,8 @@ One frame per control step (:class:`FrameRecorder`), all of one size within an e
   bar, the zones where the metrics define them, the path and the planned trajectory);
 * the camera pane: the robot camera rendered at display resolution from the same pose and intrinsics
   (:func:`usan_gym.envs.display.camera_view`, never part of an observation), the observation's own
-  image as an inset at twice its size, and the observation's detections as labelled boxes;
+  image as an inset at twice its size (bottom right), and the observation's detections as labelled
+  boxes;
 * a legend of the top-down pane;
 * the text panel: agent, env and seed; time and speed; the true context; the perceived context with
   its confidence and the sensed group; the active objectives; the time in zones so far.
@@ -141,7 +142,7 @@ def planned_path(pose: np.ndarray, decision: Mapping[str, Any] | None, action: n
 
 def camera_pane(camera: np.ndarray, observation: np.ndarray | None, detections: np.ndarray | None,
                 mask: np.ndarray | None) -> np.ndarray:
-    """The display camera with the detections' boxes and the observation inset (top right, 2x).
+    """The display camera with the detections' boxes and the observation inset (bottom right, 2x).
 
     Args:
         camera: (H, W, 3) uint8 display-resolution camera image.
@@ -170,11 +171,11 @@ def camera_pane(camera: np.ndarray, observation: np.ndarray | None, detections: 
     if observation is not None:
         inset = scale_nearest(to_rgb(observation, "camera_pane: observation"), INSET_SCALE)
         h, w = inset.shape[:2]
-        x0 = width - w - 6
-        draw.rectangle([x0 - 2, 4, x0 + w + 1, 6 + h + 1], fill=PAD_COLOR)
-        paste(image, inset, (x0, 6))
-        draw_label(draw, (x0 + w // 2, 6 + h + 4), f"observation {observation.shape[1]}x{observation.shape[0]}",
-                   LEGEND_SIZE - 1, anchor="mt")
+        x0, y0 = width - w - 6, height - h - 6
+        draw.rectangle([x0 - 2, y0 - 2, x0 + w + 1, y0 + h + 1], fill=PAD_COLOR)
+        paste(image, inset, (x0, y0))
+        draw_label(draw, (x0 + w // 2, y0 - 5), f"observation {observation.shape[1]}x{observation.shape[0]}",
+                   LEGEND_SIZE - 1, anchor="md")
     return np.asarray(image).copy()
 
 
