@@ -60,11 +60,11 @@ def save_confusion_png(report: dict[str, Any], path: str | Path, title: str = ""
 
 
 def _save_figure(fig: Any, path: Path) -> Path:
-    """Lay out, write (PNG, 110 dpi) and close a matplotlib figure."""
+    """Lay out, write (PNG, 110 dpi, trimmed to what is drawn) and close a matplotlib figure."""
     plt = pyplot()
 
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight", pad_inches=0.08)
     plt.close(fig)
     return path
 
@@ -141,7 +141,7 @@ def trajectory_figure(records: Sequence[EpisodeRecord]) -> Any:
     panel_w = 3.4 if aspect < 1.6 else 6.0 if aspect < 3.0 else 10.0
     legend_h = 0.14 * ((len(agents) + 1) // 2) + 0.15
     fig, axes = plt.subplots(rows, cols, squeeze=False,
-                             figsize=(panel_w * cols + 0.3, rows * ((panel_w - 0.6) / aspect + 0.75 + legend_h) + 0.4))
+                             figsize=(panel_w * cols + 0.3, rows * ((panel_w - 0.6) / aspect + 0.2 + legend_h) + 0.4))
     for ax, seed in zip(axes.flat, seeds, strict=False):
         _trajectory_panel(ax, [r for r in records if r.seed == seed], colors, extent)
     for ax in axes.flat[len(seeds):]:
