@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +16,6 @@ import gymnasium as gym
 import numpy as np
 from PIL import Image
 
-from usan_gym.agents.sb3 import Sb3Agent, model_name, models_dir
 from usan_gym.envs.render import TopDownPicture
 from usan_gym.experiments.runner import EpisodeRecord, make_agent, run_episode
 from usan_gym.types import VISUAL_CONTEXTS, Context
@@ -339,14 +339,18 @@ def _violation_panel(ax: Any, entry: dict[str, Any], agents: Sequence[str], metr
 # ---------------------------------------------------------------------------------------- learning curves
 
 
+#: Package holding the shipped policies and their JSON records (package data; importing it loads no torch).
+MODELS_PACKAGE = "usan_gym.agents.models"
+
+
 def shipped_learning_curves() -> dict[str, dict[str, Any]]:
-    """The records of the shipped RL policies (``agents/models/<algo>_<env>.json``) by file stem."""
+    """The records of the shipped RL policies (``agents/models/<algo>_<env>.json`` with a learning curve) by stem."""
     out = {}
-    for algo, env_ids in Sb3Agent.shipped().items():
-        for env_id in env_ids:
-            name = model_name(algo, env_id)
-            out[name] = json.loads((models_dir() / f"{name}.json").read_text())
-    return dict(sorted(out.items()))
+    for path in sorted(Path(str(resources.files(MODELS_PACKAGE))).glob("*.json")):
+        record = json.loads(path.read_text())
+        if isinstance(record, dict) and "learning_curve" in record and "algo" in record:
+            out[path.stem] = record
+    return out
 
 
 def learning_curve_figure(records: dict[str, dict[str, Any]]) -> Any:
