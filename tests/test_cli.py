@@ -79,20 +79,24 @@ def test_bench_planner_keys() -> None:
     assert result["agent_step_ms_median"] > result["planner_ms_median"]
 
 
-def test_train_in_process_records_the_equivalent_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_train_in_process_records_the_arguments_it_was_given(tmp_path: Path,
+                                                             capsys: pytest.CaptureFixture[str]) -> None:
     config = tmp_path / "ppo.yaml"
     config.write_text(TINY_PPO.replace("256", "64").replace("final_eval_episodes: 1", "final_eval_episodes: 0"))
     out = tmp_path / "cli"
-    assert main(["train", "--algo", "ppo", "--env", "usan/Hallway-v0", "--config", str(config), "--out", str(out),
-                 "--no-image", "--vec-env", "dummy", "--no-progress", "--seed", "3"]) == 0
+    argv = ["train", "--algo", "ppo", "--env", "usan/Hallway-v0", "--config", str(config), "--out", str(out),
+            "--no-image", "--vec-env", "dummy", "--no-progress", "--seed", "3"]
+    assert main(argv) == 0
     printed = capsys.readouterr().out
     assert f"wrote {out / 'ppo_hallway.json'}" in printed and "final evaluation" not in printed
     record = json.loads((out / "ppo_hallway.json").read_text())
     assert record["training"]["seed"] == 3 and "evaluation" not in record
-    # Called from Python (this process's argv is pytest's): the record holds the line that reruns the config.
-    expected = TrainConfig("ppo", "usan/Hallway-v0", seed=3, config=str(config), out=str(out), no_image=True,
-                           vec_env="dummy", progress_bar=False).command_line(64, 1)
-    assert record["training"]["command"] == expected
+    # main() keeps the arguments it parsed (this process's argv is pytest's): the record holds them as typed.
+    assert record["training"]["command"] == shlex.join(["usan-gym", *argv])
+    # A Python caller of the library without the CLI gets the line that reruns its config.
+    line = TrainConfig("ppo", "usan/Hallway-v0", seed=3, config=str(config), out=str(out), no_image=True,
+                       vec_env="dummy", progress_bar=False).command_line(64, 1)
+    assert line.startswith("usan-gym train --algo ppo --env usan/Hallway-v0") and "--seed 3" in line
 
 
 def test_train_as_a_fresh_process_with_the_progress_bar(tmp_path: Path) -> None:
