@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import usan_gym
+from usan_gym.experiments.runner import AGENT_FACTORIES, DEFAULT_AGENTS
+from usan_gym.registration import SCENARIOS
 
 
 def env_ids(value: str | None) -> list[str]:
@@ -14,3 +16,21 @@ def env_ids(value: str | None) -> list[str]:
     if unknown:
         raise SystemExit(f"usan-gym: unknown env id(s) {unknown}; known: {list(usan_gym.ENV_IDS)}")
     return ids
+
+
+def context_env_ids(value: str | None) -> list[str]:
+    """Like :func:`env_ids`, but "all" means the seven context envs (the mixed-context training env only by name)."""
+    return list(SCENARIOS) if value in (None, "", "all") else env_ids(value)
+
+
+def agent_names(value: str | None) -> list[str]:
+    """Agent names from a comma-separated list (default: the evaluation's agents).
+
+    Raises:
+        ValueError: Naming the unknown agents and the known ones.
+    """
+    agents = [a.strip() for a in (value or ",".join(DEFAULT_AGENTS)).split(",") if a.strip()]
+    unknown = [a for a in agents if a not in AGENT_FACTORIES]
+    if unknown:
+        raise ValueError(f"unknown agent(s) {unknown}; available: {sorted(AGENT_FACTORIES)}")
+    return agents

@@ -6,21 +6,15 @@ import argparse
 import json
 from pathlib import Path
 
-from usan_gym.cli.common import env_ids
+from usan_gym.cli.common import agent_names, context_env_ids
 from usan_gym.experiments.evaluate import evaluate, format_table
-from usan_gym.experiments.runner import AGENT_FACTORIES, DEFAULT_AGENTS
-from usan_gym.registration import SCENARIOS
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """Agents x envs x seeded episodes: tables, episodes.csv, summary.json, plots."""
-    agents = [a.strip() for a in (args.agents or ",".join(DEFAULT_AGENTS)).split(",") if a.strip()]
-    unknown = [a for a in agents if a not in AGENT_FACTORIES]
-    if unknown:
-        raise SystemExit(f"usan-gym: unknown agent(s) {unknown}; available: {sorted(AGENT_FACTORIES)}")
+    agents = agent_names(args.agents)
     out = Path(args.out) if args.out else None
-    # "all" means the seven context envs; the mixed-context training env can be named explicitly.
-    ids = list(SCENARIOS) if args.envs in (None, "", "all") else env_ids(args.envs)
+    ids = context_env_ids(args.envs)
     result = evaluate(ids, agents, args.episodes, args.seed, out, workers=args.workers,
                       backend=args.backend, show_progress=not args.json)
     if args.json:

@@ -5,19 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from usan_gym.cli.common import env_ids
+from usan_gym.cli.common import agent_names, context_env_ids
 from usan_gym.experiments.report import REFERENCE_AGENT, run_study
-from usan_gym.experiments.runner import AGENT_FACTORIES, DEFAULT_AGENTS
-from usan_gym.registration import SCENARIOS
 
 
 def cmd_report(args: argparse.Namespace) -> int:
     """Run the missing episodes of the study, then write report.md, report.json and the plots."""
-    agents = [a.strip() for a in (args.agents or ",".join(DEFAULT_AGENTS)).split(",") if a.strip()]
-    unknown = [a for a in agents if a not in AGENT_FACTORIES]
-    if unknown:
-        raise ValueError(f"unknown agent(s) {unknown}; available: {sorted(AGENT_FACTORIES)}")
-    ids = list(SCENARIOS) if args.envs in (None, "", "all") else env_ids(args.envs)
+    agents = agent_names(args.agents)
+    ids = context_env_ids(args.envs)
     result = run_study(ids, agents, args.episodes, args.seed, Path(args.out), workers=args.workers,
                        backend=args.backend, show_progress=True, reference=args.reference)
     print(f"ran {result.ran} episodes ({len(result.records)} in the study)")
