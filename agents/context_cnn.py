@@ -14,11 +14,12 @@ softmax(logits)_k = exp(z_k) / sum_j exp(z_j) the class probabilities.
 Pixels enter as x = (rgb / 255 - mean) / std per channel, with the training set's mean and std kept in
 the model's buffers and in the checkpoint's meta. The training loop is
 :mod:`usan_gym.training.context_cnn`; this module holds what the agent runs: the network, the image to
-tensor conversion, the checkpoint format and the smoothing.
+tensor conversion, the checkpoint format and the per-frame classifier.
 
-On a video the per-frame labels flicker; :class:`ContextClassifier` averages the probabilities of the
-last N frames (the paper's rolling mean) before taking the arg-max. :func:`flicker_per_minute`
-measures it.
+On a video the per-frame labels flicker; :class:`ContextClassifier` passes each frame's label through
+the context filter (:mod:`usan_gym.agents.context_filter`, a discrete Bayes filter that replaces the
+paper's rolling mean). :func:`flicker_per_minute` measures the flicker; :func:`rolling_mean` is kept
+to compare with the paper's smoothing.
 
 torch is imported on first use (:func:`network_class`, the tensor and checkpoint functions): importing
 this module, as the USAN agent with oracle contexts and ``usan-gym --help`` do, does not load it.
@@ -30,7 +31,6 @@ ContextCNN`` loads torch); library code that must stay light until it builds a n
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Sequence
 from functools import cache
 from importlib import resources
@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from usan_gym.agents.context_filter import ContextFilter
 from usan_gym.types import VISUAL_CONTEXTS, Context
 
 if TYPE_CHECKING:
@@ -273,7 +274,7 @@ def default_model_path() -> Path:
     return Path(str(resources.files("usan_gym.agents.models").joinpath(DEFAULT_MODEL_FILE)))
 
 
-# ----------------------------------------------------------------------------- smoothing
+# ----------------------------------------------------------------------------- smoothing and flicker
 def rolling_mean(probs: np.ndarray, window: int) -> np.ndarray:
     """Causal rolling mean (T, C) of a probability sequence (T, C) over the last ``window`` frames.
 
@@ -303,74 +304,42 @@ def flicker_per_minute(labels: np.ndarray, dt: float) -> float:
     return float(np.count_nonzero(y[1:] != y[:-1]) / (len(y) * dt / 60.0))
 
 
-class LabelHold:
-    """A label that switches only once another class has led for ``hold`` updates in a row.
-
-    ``hold = 1`` reports every update's leader. The first update sets the label without waiting.
-    """
-
-    def __init__(self, hold: int = 1) -> None:
-        if hold < 1:
-            raise ValueError(f"hold must be at least 1, got {hold}")
-        self.hold = int(hold)
-        self.reset()
-
-    def reset(self) -> None:
-        """Forget the label (episode start)."""
-        self._label: int | None = None
-        self._challenger: tuple[int, int] = (-1, 0)  # (class, updates it has led)
-
-    def update(self, leader: int) -> int:
-        """Advance with this update's leading class; returns the label to report."""
-        if self._label is None or leader == self._label:
-            self._label, self._challenger = leader, (-1, 0)
-            return leader
-        cls, count = self._challenger
-        count = count + 1 if cls == leader else 1
-        if count >= self.hold:
-            self._label, self._challenger = leader, (-1, 0)
-        else:
-            self._challenger = (leader, count)
-        return self._label
-
-
 class ContextClassifier:
-    """Per-frame visual context with a rolling mean of the probabilities (for the agent).
+    """Per-frame visual context for the agent: the CNN, then the context filter.
 
-    The reported label can also be held (:class:`LabelHold`): it changes only once another class has
-    led the rolling mean for ``hold`` frames in a row (1 = the mean's argmax every frame), which keeps
-    a room's label across the few frames of a bare wall or a doorway.
+    Each call of :meth:`predict` runs the CNN on one frame and advances the
+    :class:`~usan_gym.agents.context_filter.ContextFilter` with its arg-max label; the reported context
+    is the belief's arg-max and the probabilities are the belief. Without a filter the CNN's own
+    probabilities are reported (one frame, no memory).
 
     Args:
         model: A trained ``ContextCNN`` (:func:`network_class`).
-        window: Frames N averaged (1 = no smoothing).
-        classes: Class names of the model's outputs.
-        hold: Frames a new leading class must persist before the label switches (>= 1).
+        context_filter: The Bayes filter over the contexts, or None for the raw CNN.
+        classes: Class names of the model's outputs (the filter's order).
     """
 
-    def __init__(self, model: nn.Module, window: int = 5, classes: Sequence[str] = CLASS_NAMES,
-                 hold: int = 1) -> None:
-        if window < 1:
-            raise ValueError(f"window must be at least 1, got {window}")
+    def __init__(self, model: nn.Module, context_filter: ContextFilter | None = None,
+                 classes: Sequence[str] = CLASS_NAMES) -> None:
         self.model = model.eval()
-        self.window = int(window)
-        self.label_hold = LabelHold(hold)
+        self.context_filter = context_filter
         self.classes = tuple(Context(c) for c in classes)
-        self._history: deque[np.ndarray] = deque(maxlen=self.window)
+        if context_filter is not None and context_filter.k != len(self.classes):
+            raise ValueError(f"the context filter has {context_filter.k} contexts, the model {len(self.classes)}")
 
     @classmethod
-    def pretrained(cls, window: int = 5, path: str | Path | None = None, hold: int = 1) -> ContextClassifier:
+    def pretrained(cls, context_filter: ContextFilter | None = None,
+                   path: str | Path | None = None) -> ContextClassifier:
         """The shipped model (``usan_gym/agents/models/context_cnn.pt``) or the checkpoint at ``path``."""
         model, meta = load_checkpoint(default_model_path() if path is None else path)
-        return cls(model, window=window, classes=meta["classes"], hold=hold)
+        return cls(model, context_filter=context_filter, classes=meta["classes"])
 
     def reset(self) -> None:
-        """Forget past frames and the held label (call at every episode start)."""
-        self._history.clear()
-        self.label_hold.reset()
+        """Forget the belief (call at every episode start)."""
+        if self.context_filter is not None:
+            self.context_filter.reset()
 
     def probabilities(self, image: np.ndarray) -> np.ndarray:
-        """Unsmoothed class probabilities (C,) of one uint8 image (H, W, 3), resized when needed."""
+        """Unfiltered class probabilities (C,) of one uint8 image (H, W, 3), resized when needed."""
         img = np.asarray(image)
         if img.ndim != 3 or img.shape[-1] != 3:
             raise ValueError(f"image must be (H, W, 3) uint8, got shape {img.shape}")
@@ -378,13 +347,11 @@ class ContextClassifier:
         return self.model.predict_proba(x)[0].numpy().astype(np.float64)
 
     def predict(self, image: np.ndarray) -> tuple[Context, np.ndarray]:
-        """Context (held, see the class docstring) and smoothed probabilities (C,).
-
-        The probabilities are the mean of the last ``window`` frames'.
-        """
-        self._history.append(self.probabilities(image))
-        probs = np.mean(np.stack(self._history), axis=0)
-        return self.classes[self.label_hold.update(int(np.argmax(probs)))], probs
+        """Context and probabilities (C,): the filter's belief after this frame (the CNN's without a filter)."""
+        probs = self.probabilities(image)
+        if self.context_filter is not None:
+            probs = self.context_filter.update(int(np.argmax(probs)))
+        return self.classes[int(np.argmax(probs))], probs
 
 
 def count_parameters(model: nn.Module) -> int:

@@ -4,7 +4,7 @@ One call of :meth:`Perception.perceive` per control step, from observations only
 
 * odometry: the ``velocity`` observation integrated (the motion of the step that just ended);
 * visual context: the robot camera -> the context CNN (every ``perception.cnn_every`` steps) -> its
-  smoothed class probabilities;
+  context filter's belief over the four contexts (:mod:`~usan_gym.agents.context_filter`);
 * formation: tracked people -> single-linkage groups -> the largest one -> circularity and linearity
   -> the linear SVM -> queue / O-formation (with its O-space circle);
 * objects and activity zones: camera detections + laser -> artwork / vending machine points (tracked
@@ -38,11 +38,11 @@ class VisualClassifier(Protocol):
     """What perception needs of the visual context classifier (the shipped CNN is one)."""
 
     def predict(self, image: np.ndarray) -> tuple[Context, np.ndarray]:
-        """The (smoothed) context of one camera image and the class probabilities (4,)."""
+        """The (filtered) context of one camera image and the class probabilities (4,)."""
         ...
 
     def reset(self) -> None:
-        """Forget the smoothing window (a new episode)."""
+        """Forget the belief (a new episode)."""
         ...
 
 
@@ -70,7 +70,7 @@ class Percept:
         people: (P, 2) tracked people's positions [m].
         velocities: (P, 2) their velocities [m/s].
         visual_context: The visual context (before the selector's confidence fallback).
-        visual_confidence: Its smoothed probability.
+        visual_confidence: Its probability (the context filter's posterior).
         probs: (4,) the visual classes' probabilities (order of ``usan_gym.types.VISUAL_CONTEXTS``).
         group_context: ``Context.QUEUE`` / ``Context.O_FORMATION`` for a confidently classified group, else None.
         group_members: (n, 2) positions of the largest group [m] (classified or not), or None.
@@ -157,7 +157,7 @@ def perceived_group(positions: np.ndarray, thresholds: Thresholds, formation: Fo
 
 
 class Perception:
-    """The perception stage: keeps the episode's state (odometry, CNN smoothing, tracked objects).
+    """The perception stage: keeps the episode's state (odometry, context belief, tracked objects).
 
     Args:
         config: The agent's configuration (``thresholds``, ``perception``, ``zones``, ``object_tracker``).
@@ -182,7 +182,7 @@ class Perception:
         self.reset()
 
     def reset(self) -> None:
-        """Forget the episode: odometry, smoothing window, tracked objects, step counter."""
+        """Forget the episode: odometry, context belief, tracked objects, step counter."""
         if self.context_classifier is not None:
             self.context_classifier.reset()
         self.objects.reset()

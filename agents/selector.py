@@ -94,10 +94,10 @@ class ObjectiveSelector:
     the table's ``activity_zone`` row). ``all_objectives=True`` switches every objective on in every
     context (an ablation).
 
-    "other" is the fallback, not a room one recognizes: a camera that faces a bare wall of a gallery
-    for a second says "other" (or nothing with confidence), and the gallery's spectators are still
-    there. So the selector keeps the last room context for ``thresholds.fallback_hold`` control steps
-    of "other" before it falls back; the selector is stateful and :meth:`reset` starts an episode.
+    "other" is the fallback: a visual context whose confidence is below ``thresholds.visual_confidence``
+    counts as "other". Holding a room's context across a few frames of a bare wall is the context
+    filter's job (:mod:`usan_gym.agents.context_filter`: the confidence is its posterior), so the selector
+    keeps no state of its own; :meth:`reset` is there for the agent's episode hooks.
     """
 
     def __init__(self, config: UsanConfig | None = None, all_objectives: bool = False) -> None:
@@ -106,20 +106,7 @@ class ObjectiveSelector:
         self.reset()
 
     def reset(self) -> None:
-        """Forget the kept room context (call at every episode start)."""
-        self._kept: Context | None = None
-        self._fallback_steps = 0
-
-    def _held_visual(self, visual: Context, confident: bool) -> Context:
-        """The visual context after the confidence fallback and the fallback hold."""
-        if confident and visual is not Context.OTHER:
-            self._kept, self._fallback_steps = visual, 0
-            return visual
-        self._fallback_steps += 1
-        if self._kept is None or self._fallback_steps >= self.config.thresholds.fallback_hold:
-            self._kept = None
-            return Context.OTHER
-        return self._kept
+        """Start an episode (the selector is stateless)."""
 
     def select(self, visual: Context, visual_confidence: float, group: Context | None = None,
                has_social_goal: bool = False, has_activity_zone: bool = False) -> Selection:
@@ -127,14 +114,15 @@ class ObjectiveSelector:
 
         Args:
             visual: The visual context (one of the CNN's four classes).
-            visual_confidence: Its (smoothed) probability; below the threshold it counts as "other"
-                (after the fallback hold, see the class docstring).
+            visual_confidence: Its probability (the context filter's posterior); below the threshold it
+                counts as "other".
             group: A sensed group context (queue / o_formation) or None.
             has_social_goal: Whether a social goal is being pursued (else ``social_goal`` is left out).
             has_activity_zone: Whether an activity zone is sensed (adds the ``activity_zone`` row).
         """
         cfg = self.config
-        visual = self._held_visual(visual, visual_confidence >= cfg.thresholds.visual_confidence)
+        if visual_confidence < cfg.thresholds.visual_confidence:
+            visual = Context.OTHER
         contexts = [visual] + ([group] if group is not None else [])
         if self.all_objectives:
             names = list(cfg.always) + [n for row in cfg.contexts.values() for n in row]

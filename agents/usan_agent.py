@@ -3,7 +3,8 @@
 ``UsanAgent.predict(obs)`` has the Stable-Baselines3 signature, uses observations only, and runs the
 paper's pipeline, one module per stage:
 
-1. **perception** (:mod:`~usan_gym.agents.perception`): CNN visual context, formation groups via the
+1. **perception** (:mod:`~usan_gym.agents.perception`): CNN visual context through the context filter
+   (:mod:`~usan_gym.agents.context_filter`), formation groups via the
    SVM, object localization and activity zones -> a :class:`~usan_gym.agents.perception.Percept`;
 2. **selection** (:mod:`~usan_gym.agents.selector`): the sensed contexts -> cardinal objectives and
    weights, a :class:`~usan_gym.agents.selector.Selection`;
@@ -29,6 +30,7 @@ from usan_gym.agent import BaseAgent, SensorSpec
 from usan_gym.types import RobotLimits
 
 from .context_cnn import ContextClassifier
+from .context_filter import ContextFilter
 from .formation import FormationClassifier
 from .perception import CONTEXT_SOURCES, Percept, Perception, VisualClassifier
 from .planner import PlanRecord, TrajectoryPlanner
@@ -40,6 +42,12 @@ from .usan_config import UsanConfig
 
 #: The planner's ranking methods: PaCcET (USAN) or the weighted sum (an ablation).
 METHODS: tuple[str, ...] = ("paccet", "weighted_sum")
+
+
+def build_context_filter(config: UsanConfig, dt: float) -> ContextFilter:
+    """The context filter of ``config.context_filter``, one frame per ``perception.cnn_every`` steps of ``dt`` [s]."""
+    cf = config.context_filter
+    return ContextFilter(cf.confusion, config.perception.cnn_every * dt, cf.dwell_time, cf.floor)
 
 
 def build_scene(percept: Percept, route: Route, objectives: tuple[str, ...]) -> Scene:
@@ -68,7 +76,7 @@ class UsanAgent(BaseAgent):
         method: "paccet" or "weighted_sum" (ablation).
         all_objectives: Every objective on in every context (ablation).
         context_classifier: A visual classifier with ``predict(image) -> (Context, probs)`` and ``reset()``;
-            default: the shipped CNN.
+            default: the shipped CNN through the context filter of ``config.context_filter``.
         formation_classifier: Default: the shipped SVM.
     """
 
@@ -86,8 +94,8 @@ class UsanAgent(BaseAgent):
         self.context_source = context_source
         self.method = method
         if context_classifier is None and context_source == "perceived":
-            rates = self.config.perception
-            context_classifier = ContextClassifier.pretrained(window=rates.smoothing_window, hold=rates.label_hold)
+            context_classifier = ContextClassifier.pretrained(context_filter=build_context_filter(self.config,
+                                                                                                 self.sensors.dt))
         self.perception = Perception(self.config, self.sensors, context_source, context_classifier,
                                      formation_classifier or FormationClassifier.pretrained())
         self.selector = ObjectiveSelector(self.config, all_objectives=all_objectives)

@@ -2,7 +2,7 @@
 
 One model per section: the objective table (``always``, ``contexts``, ``activity_zone``, ``weights``) and
 ``thresholds`` drive the selection (:mod:`usan_gym.agents.selector`, which also loads the file); the other
-sections hold the tuning constants of one stage each: ``perception`` and ``zones`` (perception),
+sections hold the tuning constants of one stage each: ``perception``, ``context_filter`` and ``zones`` (perception),
 ``object_tracker`` (object localization), ``social_goal_filter`` (social goals), ``route`` and
 ``approach`` (the route stage and the approach to a social goal). Every field states its unit; the
 defaults are the shipped values. Validation is :mod:`usan_gym.config`'s (unknown keys, wrong types and
@@ -14,10 +14,18 @@ from __future__ import annotations
 from typing import Annotated
 
 import pydantic
-from pydantic import Field, NonNegativeInt, PositiveFloat, PositiveInt
+from pydantic import (
+    AfterValidator,
+    BeforeValidator,
+    Field,
+    NonNegativeFloat,
+    NonNegativeInt,
+    PositiveFloat,
+    PositiveInt,
+)
 
 from usan_gym.config import Items, StrictModel
-from usan_gym.types import Context
+from usan_gym.types import VISUAL_CONTEXTS, Context
 
 
 class AgentModel(StrictModel):
@@ -38,10 +46,6 @@ class Thresholds(AgentModel):
     """Single-linkage distance for grouping tracked people [m]."""
     join_goal_distance: PositiveFloat = 2.0
     """A group / queue whose centre / nearest member lies within this of the goal is joined [m]."""
-    fallback_hold: PositiveInt = 20
-    """Control steps a room context (art gallery, hallway, vending machine) is kept while the perceived context
-    says "other" (or is not confident), before the selector falls back to the default objectives (1 = at once).
-    Entering a room context is never delayed."""
 
 
 class PerceptionRates(AgentModel):
@@ -49,10 +53,41 @@ class PerceptionRates(AgentModel):
 
     cnn_every: PositiveInt = 2
     """Run the CNN every N control steps (the context changes slowly)."""
-    smoothing_window: PositiveInt = 5
-    """Rolling-mean window over the CNN's class probabilities [frames]."""
-    label_hold: PositiveInt = 1
-    """CNN frames a new leading class must persist before the visual context switches."""
+
+
+def _matrix_to_tuples(value: object) -> object:
+    """YAML's list of lists -> a tuple of tuples of floats (counts may be written as integers)."""
+    if isinstance(value, list | tuple) and all(isinstance(r, list | tuple) for r in value):
+        return tuple(tuple(float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in r)
+                     for r in value)
+    return value
+
+
+def _check_confusion(rows: tuple[tuple[float, ...], ...]) -> tuple[tuple[float, ...], ...]:
+    """A (K, K) matrix, K = the visual contexts, non-negative entries, every row with a positive sum."""
+    k = len(VISUAL_CONTEXTS)
+    if len(rows) != k or any(len(r) != k for r in rows):
+        raise ValueError(f"must be {k} rows of {k} numbers (rows: true {[c.value for c in VISUAL_CONTEXTS]}, "
+                         f"columns: the CNN's label), got {[len(r) for r in rows]}")
+    if any(v < 0 for r in rows for v in r) or any(sum(r) <= 0 for r in rows):
+        raise ValueError("entries must be non-negative and every row must have a positive sum")
+    return rows
+
+
+class ContextFilterConfig(AgentModel):
+    """The discrete Bayes filter over the visual contexts (:mod:`usan_gym.agents.context_filter`)."""
+
+    dwell_time: PositiveFloat = 14.0
+    """Expected time the robot stays in one region [s]; the per-frame switch probability is
+    ``cnn_every * dt / dwell_time``."""
+    floor: Annotated[float, Field(gt=0, lt=0.25)] = 0.01
+    """Smallest likelihood of a CNN label given a context, in (0, 1/4)."""
+    confusion: Annotated[tuple[tuple[NonNegativeFloat, ...], ...], BeforeValidator(_matrix_to_tuples),
+                         AfterValidator(_check_confusion)] = (
+        (1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+    """The CNN's confusion on drive frames, rows the true context, columns the CNN's label (both in
+    ``usan_gym.types.VISUAL_CONTEXTS`` order: art_gallery, hallway, other, vending_machine); counts or
+    rates (rows are normalized). The default (a perfect CNN) is no measurement: the shipped file sets it."""
 
 
 class ZoneGeometry(AgentModel):
@@ -149,6 +184,7 @@ class UsanConfig(AgentModel):
     """PaCcET weights: ``default`` and per context name, objective name -> weight."""
     thresholds: Thresholds = Thresholds()
     perception: PerceptionRates = PerceptionRates()
+    context_filter: ContextFilterConfig = ContextFilterConfig()
     zones: ZoneGeometry = ZoneGeometry()
     object_tracker: ObjectTracking = ObjectTracking()
     social_goal_filter: SocialGoalFilterConfig = SocialGoalFilterConfig()

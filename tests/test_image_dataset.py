@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 from usan_gym.cli.context import register
+from usan_gym.datasets.drive_frames import DRIVE_BLOCK, DRIVE_ENVS, drive_seed
 from usan_gym.datasets.image_poses import sample_poses
 from usan_gym.datasets.image_render import (
+    CAMERA_JITTER,
     CONTENT_INDEX,
     MAX_FOREIGN_FRACTION,
     MIN_VISIBLE_FRACTION,
@@ -18,6 +20,13 @@ from usan_gym.datasets.image_render import (
     content_table,
     scenario_overrides,
     shows_class,
+)
+from usan_gym.datasets.image_shift import (
+    ARTWORK_STYLES,
+    MACHINE_LIVERIES,
+    SHIFTED_LAYOUTS,
+    camera_offsets,
+    restyle_landmarks,
 )
 from usan_gym.datasets.image_store import ARRAYS, CLASS_NAMES, ImageDataset, load_dataset, save_dataset
 from usan_gym.datasets.images import (
@@ -29,11 +38,13 @@ from usan_gym.datasets.images import (
     source_quotas,
 )
 from usan_gym.envs.social_nav_env import SocialNavEnv
+from usan_gym.envs.textures import OBJECT_STYLES
 from usan_gym.scenario import AppearanceConfig, load_scenario
+from usan_gym.seeds import DATA
 
 #: SHA-256 of the arrays of ``ImageDatasetConfig("train", 6, size=16, seed=3, poses_per_reset=2)`` (generator
-#: version 6): the same arguments give the same bytes. Bump GENERATOR_VERSION when a change is meant.
-TINY_SHA256 = "82ab27ae2d3a8a43b2eb2250c62fde3bccbf1df67dea79dcc6b78158904b751c"
+#: version 7): the same arguments give the same bytes. Bump GENERATOR_VERSION when a change is meant.
+TINY_SHA256 = "edad5fdd62cb2e2632156c8cc12128809089d7fe1e47c397dcf2c632ade8c5d8"
 
 
 def _digest(ds: ImageDataset) -> str:
@@ -125,10 +136,13 @@ def test_labels_match_the_region_of_a_rebuilt_world(tiny: ImageDataset) -> None:
         assert label == CLASS_NAMES[ds.labels[i]]
 
 
-def test_split_seed_ranges_are_disjoint() -> None:
+def test_split_seed_ranges_are_disjoint_data_seeds() -> None:
     lows = [reset_seed(s, 0, 0, 0) for s in SPLITS]
     highs = [reset_seed(s, 999, len(SOURCE_SCENARIOS) - 1, 10**5 - 1) for s in SPLITS]
     assert all(hi < lo for hi, lo in zip(highs[:-1], lows[1:], strict=True))
+    # Every split's worlds are data seeds, below the drive frames' block: none is a development or evaluation world.
+    assert all(lo in DATA and hi in DATA for lo, hi in zip(lows, highs, strict=True))
+    assert max(highs) < DATA.start + DRIVE_BLOCK <= drive_seed(0, "goal_seeker", DRIVE_ENVS[0], 0)
     with pytest.raises(ValueError, match="seed"):
         reset_seed("train", 1000, 0, 0)
     with pytest.raises(ValueError, match="split"):
@@ -165,7 +179,48 @@ def test_shifted_split_uses_unseen_appearance() -> None:
     assert shifted.light_ambient.hi < default.light_ambient.lo and shifted.light_diffuse.lo > default.light_diffuse.hi
     assert scenario_overrides("val", 32).get("appearance") is None
     ds = generate_images(ImageDatasetConfig("shifted", 2, size=16, seed=0, poses_per_reset=2))
-    assert ds.manifest["appearance"] == SHIFTED_APPEARANCE and ds.seeds.min() >= 3 * 10**9
+    assert ds.manifest["appearance"] == SHIFTED_APPEARANCE and ds.seeds.min() >= DATA.start + 3 * 10**9
+    assert ds.manifest["shift"]["layouts"] == SHIFTED_LAYOUTS
+
+
+def test_the_new_shift_leaves_the_training_ranges() -> None:
+    """``shifted``: room proportions outside every training range, the camera outside the training jitter."""
+    for scenario, ranges in SHIFTED_LAYOUTS.items():
+        train = load_scenario(scenario).layout
+        shifted = load_scenario(scenario, scenario_overrides("shifted", 32, scenario)).layout
+        for key, (lo, hi) in ranges.items():
+            t = getattr(train, key)
+            assert (lo > t.hi or hi < t.lo) and getattr(shifted, key).lo == lo, (scenario, key)
+        assert "layout" not in scenario_overrides("shifted_v1", 32, scenario)
+    rng = np.random.default_rng(0)
+    dh, dp = camera_offsets(rng, 500, True, CAMERA_JITTER["mount_height_jitter"], CAMERA_JITTER["pitch_jitter"])
+    assert np.abs(dh).min() > CAMERA_JITTER["mount_height_jitter"] and np.abs(dp).min() > CAMERA_JITTER["pitch_jitter"]
+    assert (dh > 0).any() and (dh < 0).any()
+    th, tp = camera_offsets(rng, 500, False, CAMERA_JITTER["mount_height_jitter"], CAMERA_JITTER["pitch_jitter"])
+    assert np.abs(th).max() <= CAMERA_JITTER["mount_height_jitter"]
+    assert np.abs(tp).max() <= CAMERA_JITTER["pitch_jitter"]
+
+
+def test_the_new_shift_repaints_the_landmarks() -> None:
+    """Artworks and machines get styles never drawn in training; the rendered view changes, the labels do not."""
+    env = SocialNavEnv("art_gallery", observe=["image"], scenario_overrides={"sensors": {"camera": {"width": 32,
+                                                                                                  "height": 32}}})
+    try:
+        env.reset(seed=DATA.start)
+        box = next(b for b in env.layout.boxes if b.kind == "artwork")
+        pose = np.array([*(np.asarray(box.center[:2]) + 2.0 * np.array([np.cos(box.yaw - np.pi / 2),
+                                                                          np.sin(box.yaw - np.pi / 2)])), 0.0])
+        pose[2] = np.arctan2(*(np.asarray(box.center[:2]) - pose[:2])[::-1])
+        env.world.set_robot_pose(pose)
+        before, seg_before = env.world.camera_image(pose, segmentation=True)
+        n = restyle_landmarks(env, np.random.default_rng(0))
+        after, seg_after = env.world.camera_image(pose, segmentation=True)
+    finally:
+        env.close()
+    assert n == sum(b.kind == "artwork" for b in env.layout.boxes) and n > 0
+    assert not np.array_equal(before, after)
+    np.testing.assert_array_equal(seg_before, seg_after)
+    assert not set(ARTWORK_STYLES + MACHINE_LIVERIES) & set(OBJECT_STYLES)
 
 
 def test_save_load_round_trip_and_corrupt_files(tiny: ImageDataset, tmp_path: Path) -> None:
@@ -188,7 +243,7 @@ def test_dataset_images_command(tmp_path: Path, capsys: pytest.CaptureFixture[st
                               "--seed", "1", "--out", str(tmp_path / "val")])
     assert args.func(args) == 0
     ds = load_dataset(tmp_path / "val")
-    assert len(ds) == 8 and ds.manifest["split"] == "val" and ds.seeds.min() >= 10**9
+    assert len(ds) == 8 and ds.manifest["split"] == "val" and ds.seeds.min() >= DATA.start + 10**9
     assert "wrote 8 images" in capsys.readouterr().out
 
 

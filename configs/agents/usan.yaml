@@ -32,12 +32,17 @@ thresholds:
   min_group_size: 3          # tracked people clustered together before the SVM is asked
   group_link_distance: 2.0   # [m] single-linkage distance (agents/formation.py LINK_DISTANCE: 1.6 split 3-person groups)
   join_goal_distance: 2.0    # [m] the goal lies within this of a group/queue: join it (social goal)
-  fallback_hold: 20          # control steps (2 s) a room context is kept while perception says "other"
 perception:
   cnn_every: 2               # run the CNN every N control steps (context changes slowly)
-  smoothing_window: 5        # rolling mean of the CNN's class probabilities [frames]
-  label_hold: 1              # CNN frames a new room label must lead before the context switches (1 = off;
-                             # 3 cut zone time on seeds 10-12 but timed out once in VendingMachine on 1000-1002)
+# The context filter (agents/context_filter.py): a discrete Bayes filter between the CNN and the selector,
+# one CNN frame per `perception.cnn_every` control steps. It replaces the rolling mean, the label hold and
+# the selector's fallback hold; `thresholds.visual_confidence` applies to its posterior.
+context_filter:
+  dwell_time: 14.0           # [s] expected time in one region: switch probability per frame = 0.2 s / 14 s
+  floor: 0.01                # smallest P(CNN label | context): no single frame rules a context out
+  # P(CNN label | true context) on drive frames: rows true, columns the CNN's label, both in the order
+  # art_gallery, hallway, other, vending_machine (counts; rows are normalized).
+  confusion: [[197, 324, 243, 7], [3, 792, 101, 7], [14, 268, 741, 38], [15, 233, 299, 316]]
 zones:                       # activity zones (perception)
   attending_distance: 3.2    # [m] a person within this of a tracked artwork / vending machine attends to it
   object_half_width: 0.7     # [m] half width of the zone's trapezoid at the object

@@ -23,8 +23,8 @@ from usan_gym.agents.context_cnn import (
     rolling_mean,
     save_checkpoint,
 )
+from usan_gym.agents.context_filter import ContextFilter
 from usan_gym.datasets.images import ImageDatasetConfig, generate_images
-from usan_gym.experiments.perception import measure_flicker
 from usan_gym.types import Context
 
 
@@ -134,36 +134,39 @@ def test_rolling_mean_and_flicker_on_a_flickering_sequence() -> None:
 
 
 class _Scripted(ContextClassifier):
-    """A classifier whose per-frame probabilities come from a list (to test the smoothing alone)."""
+    """A classifier whose per-frame probabilities come from a list (to test the filter wiring alone)."""
 
-    def __init__(self, frames: np.ndarray, window: int, hold: int = 1) -> None:
-        super().__init__(ContextCNN(8), window=window, hold=hold)
+    def __init__(self, frames: np.ndarray, context_filter: ContextFilter | None = None) -> None:
+        super().__init__(ContextCNN(8), context_filter=context_filter)
         self.frames = list(frames)
 
     def probabilities(self, image: np.ndarray) -> np.ndarray:
         return self.frames.pop(0)
 
 
-def test_classifier_smoothing_reduces_flicker_and_resets() -> None:
-    frames = np.tile([[0.9, 0.1, 0, 0], [0.4, 0.6, 0, 0]], (20, 1))  # raw labels alternate 0, 1, 0, 1
+def test_classifier_filter_holds_through_flicker_and_resets() -> None:
+    frames = np.tile([[0.9, 0.1, 0, 0], [0.9, 0.1, 0, 0], [0.4, 0.6, 0, 0]], (20, 1))  # raw: 0, 0, 1, ...
     img = np.zeros((8, 8, 3), np.uint8)
-    clf1, clf5 = _Scripted(frames, 1), _Scripted(frames, 5)
-    raw = [clf1.predict(img)[0] for _ in range(40)]
-    smooth = [clf5.predict(img)[0] for _ in range(40)]
+    confusion = np.array([[0.6, 0.4, 0, 0], [0.05, 0.9, 0.05, 0], [0, 0.1, 0.9, 0], [0, 0, 0.1, 0.9]])
+    raw_clf, filtered_clf = _Scripted(frames), _Scripted(frames, ContextFilter(confusion, 0.2, 14.0))
+    raw = [raw_clf.predict(img)[0] for _ in range(60)]
+    filtered = [filtered_clf.predict(img)[0] for _ in range(60)]
+
     def changes(seq: list[Context]) -> int:
         return sum(a != b for a, b in zip(seq, seq[1:], strict=False))
 
-    assert changes(raw) == 39 and changes(smooth) == 0
-    assert smooth[-1] == Context.ART_GALLERY
-    clf5.frames = [np.array([0, 0, 1.0, 0])]
-    clf5.reset()
-    ctx, probs = clf5.predict(img)
-    assert ctx == Context.OTHER and probs.tolist() == [0, 0, 1.0, 0]
+    assert changes(raw) == 39 and changes(filtered) == 0 and filtered[-1] == Context.ART_GALLERY
+    filtered_clf.frames = [np.array([0, 0, 1.0, 0])]
+    filtered_clf.reset()
+    ctx, belief = filtered_clf.predict(img)
+    assert ctx == Context.OTHER and belief.sum() == pytest.approx(1.0)  # a fresh belief follows the first frame
+    with pytest.raises(ValueError, match="contexts"):
+        ContextClassifier(ContextCNN(8), ContextFilter(np.eye(3), 0.2, 14.0))
 
 
 def test_classifier_resizes_any_image() -> None:
     torch.manual_seed(0)
-    clf = ContextClassifier(ContextCNN(32), window=3)
+    clf = ContextClassifier(ContextCNN(32))
     for shape in ((32, 32, 3), (64, 64, 3), (48, 80, 3)):
         ctx, probs = clf.predict(np.random.default_rng(0).integers(0, 256, shape, dtype=np.uint8))
         assert isinstance(ctx, Context) and probs.shape == (4,) and probs.sum() == pytest.approx(1.0)
@@ -175,43 +178,11 @@ def test_classifier_resizes_any_image() -> None:
 
 def test_shipped_model_classifies_fresh_renders() -> None:
     assert default_model_path().is_file(), "agents/models/context_cnn.pt must ship with the package"
-    clf = ContextClassifier.pretrained(window=1)
+    clf = ContextClassifier.pretrained()
     assert clf.model.input_size == 64
     ds = generate_images(ImageDatasetConfig("test", 10, size=64, seed=900, poses_per_reset=2))
     pred = clf.model.predict_proba(torch.from_numpy(ds.images).permute(0, 3, 1, 2).float() / 255).argmax(1)
     assert float((pred.numpy() == ds.labels).mean()) >= 0.85
-
-
-
-
-def test_measure_flicker_on_a_short_drive() -> None:
-    out = measure_flicker(steps=30, seed=0, windows=(1, 5), hold=1)
-    assert out["steps"] == 30 and out["seconds"] == pytest.approx(30 * 0.1)
-    assert set(out["recall_raw"]) <= set(CLASS_NAMES) and out["recall_raw"]
-    # Window 1 is no smoothing: the same labels as the raw CNN.
-    assert out["smoothed"]["1"]["flicker_per_min"] == out["flicker_raw_per_min"]
-    assert out["smoothed"]["1"]["accuracy"] == out["accuracy_raw"]
-    # A hold of 1 reports every frame's leader: the held labels are the smoothed ones.
-    for w in ("1", "5"):
-        assert out["smoothed"][w]["held_flicker_per_min"] == out["smoothed"][w]["flicker_per_min"]
-        assert out["smoothed"][w]["held_accuracy"] == out["smoothed"][w]["accuracy"]
-
-
-def test_label_hold_needs_a_persistent_new_leader() -> None:
-    a, b = [0.9, 0.1, 0.0, 0.0], [0.1, 0.9, 0.0, 0.0]
-    script = [a, a, b, b, a, b, b, b, b]
-    image = np.zeros((8, 8, 3), np.uint8)
-    labels = {}
-    for hold in (1, 3):
-        clf = _Scripted(np.array(script), window=1, hold=hold)
-        labels[hold] = [clf.predict(image)[0] for _ in script]
-    g, h = Context.ART_GALLERY, Context.HALLWAY
-    assert labels[1] == [g, g, h, h, g, h, h, h, h]  # hold 1: the argmax every frame
-    assert labels[3] == [g, g, g, g, g, g, g, h, h]  # two-frame blips are ignored; three in a row switch
-    clf = _Scripted(np.array([b]), window=1, hold=3)
-    assert clf.predict(image)[0] == h  # the first frame sets the label without waiting
-    with pytest.raises(ValueError, match="hold"):
-        _Scripted(np.array([a]), window=1, hold=0)
 
 
 def test_the_network_class_is_made_once_and_pickles_by_name() -> None:

@@ -39,24 +39,16 @@ def test_low_confidence_falls_back_to_other_and_no_social_goal_without_one() -> 
     assert "social_goal" not in sel.select(Context.OTHER, 0.9, Context.O_FORMATION).objectives
 
 
-def test_fallback_hold_keeps_a_room_context_through_a_few_frames_of_other() -> None:
-    data = _shipped()
-    data["thresholds"]["fallback_hold"] = 3
-    sel = ObjectiveSelector(selector_config_from_mapping(data, KNOWN, "usan.yaml"))
-    assert sel.select(Context.OTHER, 0.9).visual_context is Context.OTHER  # nothing to keep yet
-    assert sel.select(Context.ART_GALLERY, 0.9).visual_context is Context.ART_GALLERY  # entering: at once
-    kept = [sel.select(Context.OTHER, 0.9).visual_context, sel.select(Context.HALLWAY, 0.2).visual_context]
-    assert kept == [Context.ART_GALLERY, Context.ART_GALLERY]  # "other", then an unconfident hallway
-    third = sel.select(Context.OTHER, 0.9)
-    assert third.visual_context is Context.OTHER and "activity_space" not in third.objectives
-    sel.reset()
+def test_the_selector_keeps_no_context_of_its_own() -> None:
+    """Holding a room's context is the context filter's job: the selector follows the (filtered) input."""
+    sel = _selector()
+    assert sel.select(Context.ART_GALLERY, 0.9).visual_context is Context.ART_GALLERY
     assert sel.select(Context.OTHER, 0.9).visual_context is Context.OTHER
-    # the third step of "other" in a row falls back; a room context in between restarts the count
-    sel.select(Context.VENDING_MACHINE, 0.9)
-    seq = [sel.select(c, 0.9).visual_context for c in (Context.OTHER, Context.OTHER, Context.HALLWAY,
-                                                        Context.OTHER, Context.OTHER, Context.OTHER)]
-    assert seq == [Context.VENDING_MACHINE, Context.VENDING_MACHINE, Context.HALLWAY, Context.HALLWAY,
-                   Context.HALLWAY, Context.OTHER]
+    assert sel.select(Context.HALLWAY, 0.2).visual_context is Context.OTHER
+    data = _shipped()
+    data["thresholds"]["fallback_hold"] = 3  # the old mechanism is gone: a clear error, not a silent no-op
+    with pytest.raises(ConfigError, match="fallback_hold"):
+        selector_config_from_mapping(data, KNOWN, "usan.yaml")
 
 
 def test_a_sensed_activity_zone_adds_its_objectives_in_any_room() -> None:
@@ -96,6 +88,12 @@ def test_all_objectives_ablation() -> None:
     ({"object_tracker": {"forget_steps": -1}}, "object_tracker.forget_steps", "greater than or equal to 0"),
     ({"zones": {"attending_distance": "far"}}, "zones.attending_distance", "number"),
     ({"route": {"lookahead": float("inf")}}, "route.lookahead", "finite"),
+    ({"context_filter": {"confusion": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}}, "context_filter.confusion", "4 rows of 4"),
+    ({"context_filter": {"confusion": [[0, 0, 0, 0]] * 4}}, "context_filter.confusion", "positive sum"),
+    ({"context_filter": {"confusion": [[1, -1, 0, 0]] * 4}}, "context_filter.confusion[0][1]", "greater than or equal"),
+    ({"context_filter": {"floor": 0.5}}, "context_filter.floor", "less than 0.25"),
+    ({"context_filter": {"dwell_time": 0.0}}, "context_filter.dwell_time", "greater than 0"),
+    ({"perception": {"smoothing_window": 5}}, "perception.smoothing_window", "unknown key"),
 ])
 def test_bad_table_names_field_and_file(patch: dict, field: str, words: str) -> None:
     with pytest.raises(ValueError) as err:

@@ -2,11 +2,16 @@
 
 * ``usan-gym dataset images --per-class N --size 64 --split train --seed S --out DIR`` renders a dataset
   (:mod:`usan_gym.datasets.images`; format: :mod:`usan_gym.datasets.image_store`);
+* ``usan-gym dataset drive-frames --goal-seeker N --dwa N --usan N --seed S --out DIR`` records the frames
+  of agents' drives, labelled with the region's context (:mod:`usan_gym.datasets.drive_frames`);
 * ``usan-gym train-context --data DIR --epochs E --seed S --out FILE`` trains the paper's CNN on
   ``DIR/train`` with early stopping on ``DIR/val`` (or on ``--train`` / ``--val`` folders;
   :mod:`usan_gym.training.context_cnn`);
 * ``usan-gym eval-context [--model FILE] --data DIR [--json]`` prints the paper's Table II layout
-  (precision, recall, F1 per class, overall accuracy) and saves a confusion-matrix PNG.
+  (precision, recall, F1 per class, overall accuracy) and saves a confusion-matrix PNG;
+* ``usan-gym eval-context --drive [--envs ...] [--drivers ...] [--episodes N] [--seed S] [--json]`` drives
+  episodes (development seeds 500000..) and scores every CNN frame raw and after the context filter
+  (:func:`usan_gym.experiments.perception.measure_drive_context`).
 
 The handlers parse and print; torch loads only when a handler runs (the library modules import it
 inside their functions), so ``usan-gym --help`` stays fast.
@@ -21,8 +26,11 @@ from pathlib import Path
 from typing import Any
 
 from usan_gym.agents.context_cnn import default_model_path, load_checkpoint
+from usan_gym.agents.selector import load_selector_config
+from usan_gym.datasets.drive_frames import DRIVE_ENVS, DriveFramesConfig, generate_drive_frames
 from usan_gym.datasets.image_store import load_dataset, save_dataset
 from usan_gym.datasets.images import SPLITS, ImageDatasetConfig, generate_images
+from usan_gym.experiments.perception import DRIVE_EVAL_ENVS, DRIVE_EVAL_SEED, DRIVERS, measure_drive_context
 from usan_gym.experiments.plots import save_confusion_png
 from usan_gym.training.context_cnn import Augmentation, ContextTrainConfig, evaluate, train_context_files
 
@@ -52,10 +60,25 @@ def register(sub: argparse._SubParsersAction) -> None:
     images.add_argument("--out", required=True, help="output folder")
     images.set_defaults(func=cmd_dataset_images)
 
+    drive = _dataset_subparsers(sub).add_parser(
+        "drive-frames", help="record camera frames of agents' drives, labelled with the region's context")
+    drive.add_argument("--goal-seeker", type=int, default=0, help="episodes per env of the goal-seeker")
+    drive.add_argument("--dwa", type=int, default=0, help="episodes per env of DWA")
+    drive.add_argument("--usan", type=int, default=0, help="episodes per env of the USAN agent")
+    drive.add_argument("--envs", nargs="+", default=list(DRIVE_ENVS), choices=DRIVE_ENVS, help="env ids driven")
+    drive.add_argument("--seed", type=int, default=0, help="dataset seed in [0, 999]")
+    drive.add_argument("--frame-every", type=int, default=2, help="one frame every N control steps")
+    drive.add_argument("--max-steps", type=int, default=400, help="most control steps per episode")
+    drive.add_argument("--size", type=int, default=64, help="square image side [px]")
+    drive.add_argument("--out", required=True, help="output folder")
+    drive.set_defaults(func=cmd_dataset_drive_frames)
+
     train = sub.add_parser("train-context", help="train the visual context CNN")
     train.add_argument("--data", default=None, help="folder with train/ and val/ datasets")
-    train.add_argument("--train", default=None, help="training dataset folder (default DATA/train)")
-    train.add_argument("--val", default=None, help="validation dataset folder (default DATA/val)")
+    train.add_argument("--train", nargs="+", default=None,
+                       help="training dataset folder(s), curated splits and drive frames (default DATA/train)")
+    train.add_argument("--val", nargs="+", default=None, help="validation dataset folder(s) (default DATA/val)")
+    train.add_argument("--threads", type=int, default=2, help="torch threads")
     train.add_argument("--epochs", type=int, default=30)
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--batch-size", type=int, default=64)
@@ -76,9 +99,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     train.add_argument("--out", required=True, help="checkpoint file (.pt); a .json with the metrics is written too")
     train.set_defaults(func=cmd_train_context)
 
-    ev = sub.add_parser("eval-context", help="Table II (precision / recall / F1) and confusion matrix")
+    ev = sub.add_parser("eval-context", help="Table II (precision / recall / F1) and confusion matrix, or "
+                                             "(--drive) frame accuracy and flicker on drives, raw and filtered")
     ev.add_argument("--model", default=None, help="checkpoint (default: the shipped model)")
-    ev.add_argument("--data", required=True, help="dataset folder")
+    ev.add_argument("--data", default=None, help="dataset folder (Table II); not with --drive")
+    ev.add_argument("--drive", action="store_true",
+                    help="drive episodes and score the CNN and the context filter frame by frame")
+    ev.add_argument("--envs", nargs="+", default=list(DRIVE_EVAL_ENVS), help="--drive: env ids")
+    ev.add_argument("--drivers", nargs="+", default=["goal_seeker", "dwa"], choices=DRIVERS, help="--drive: agents")
+    ev.add_argument("--episodes", type=int, default=3, help="--drive: episodes per env and driver")
+    ev.add_argument("--seed", type=int, default=DRIVE_EVAL_SEED,
+                    help="--drive: first reset seed (development seeds 500000.. are kept for this measurement)")
+    ev.add_argument("--max-steps", type=int, default=1500, help="--drive: most control steps per episode")
+    ev.add_argument("--config", default=None, help="--drive: the agent's usan.yaml (default: the shipped one)")
+    ev.add_argument("--out", default=None, help="--drive: also write the JSON to this file")
     ev.add_argument("--png", default=None, help="confusion-matrix PNG (default DATA/confusion.png)")
     ev.add_argument("--title", default=None, help="figure title")
     ev.add_argument("--json", action="store_true", help="print one JSON object")
@@ -98,13 +132,27 @@ def cmd_dataset_images(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_dataset_drive_frames(args: argparse.Namespace) -> int:
+    """Record and save a drive-frame dataset."""
+    t0 = time.perf_counter()
+    config = DriveFramesConfig({"goal_seeker": args.goal_seeker, "dwa": args.dwa, "usan": args.usan},
+                               envs=tuple(args.envs), seed=args.seed, frame_every=args.frame_every,
+                               max_steps=args.max_steps, size=args.size)
+    ds = generate_drive_frames(config, progress=True)
+    out = save_dataset(ds, args.out)
+    counts = ", ".join(f"{c} {n}" for c, n in ds.manifest["counts"].items())
+    print(f"wrote {len(ds)} drive frames ({counts}) from {ds.manifest['seeds']['resets']} episodes to {out} "
+          f"in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
 def _train_config(args: argparse.Namespace) -> ContextTrainConfig:
     """The :class:`usan_gym.training.context_cnn.ContextTrainConfig` of ``train-context``'s flags."""
     aug = Augmentation(brightness=args.color_jitter, contrast=args.color_jitter, saturation=args.saturation_jitter,
                        channel_shuffle=args.channel_shuffle)
     return ContextTrainConfig(epochs=args.epochs, seed=args.seed, batch_size=args.batch_size, lr=args.lr,
                               patience=args.patience, lr_patience=args.lr_patience, dropout=args.dropout,
-                              augmentation=aug, progress=True,
+                              augmentation=aug, progress=True, threads=args.threads,
                               max_seconds=None if args.max_minutes is None else 60.0 * args.max_minutes)
 
 
@@ -114,8 +162,8 @@ def cmd_train_context(args: argparse.Namespace) -> int:
         raise ValueError("train-context needs --data DIR (with train/ and val/) or both --train and --val")
     if args.init is not None and Path(args.init).resolve() == Path(args.out).resolve():
         raise ValueError(f"--init and --out are the same file ({args.out}); write the continued run elsewhere")
-    train_dir = Path(args.train or Path(args.data) / "train")
-    val_dir = Path(args.val or Path(args.data) / "val")
+    train_dir = [Path(p) for p in args.train] if args.train else [Path(args.data) / "train"]
+    val_dir = [Path(p) for p in args.val] if args.val else [Path(args.data) / "val"]
     result = train_context_files(train_dir, val_dir, args.out, _train_config(args), init=args.init)
     for h in result.history:
         print(f"epoch {h['epoch']:3d}  loss {h['loss']:.4f}  train acc {h['train_accuracy']:.4f}  "
@@ -127,7 +175,11 @@ def cmd_train_context(args: argparse.Namespace) -> int:
 
 
 def cmd_eval_context(args: argparse.Namespace) -> int:
-    """Evaluate a checkpoint on a dataset: Table II, confusion matrix PNG, optional JSON."""
+    """Evaluate a checkpoint on a dataset (Table II, confusion matrix PNG, optional JSON) or on drives."""
+    if args.drive:
+        return _eval_drive(args)
+    if args.data is None:
+        raise ValueError("eval-context needs --data DIR (or --drive)")
     model_path = Path(args.model) if args.model else default_model_path()
     model, _ = load_checkpoint(model_path)
     ds = load_dataset(args.data)
@@ -143,7 +195,38 @@ def cmd_eval_context(args: argparse.Namespace) -> int:
     return 0
 
 
+def _eval_drive(args: argparse.Namespace) -> int:
+    """``eval-context --drive``: :func:`usan_gym.experiments.perception.measure_drive_context`."""
+    config = None if args.config is None else load_selector_config(args.config)
+    result = measure_drive_context(args.envs, args.drivers, args.episodes, args.seed, args.max_steps,
+                                   model_path=args.model, config=config, progress=True)
+    text = json.dumps(result, indent=2)
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(text + "\n")
+    if args.json:
+        print(text)
+        return 0
+    print(format_drive_table(result))
+    return 0
+
+
 # ----------------------------------------------------------------------------- output
+def format_drive_table(result: dict[str, Any]) -> str:
+    """Per env: frames, accuracy raw / filtered, label changes per minute raw / filtered / truth."""
+    lines = [f"drives: {', '.join(result['drivers'])}, {result['episodes']} episode(s) each, seeds "
+             f"{result['seeds'][0]}-{result['seeds'][1]}",
+             f"{'env':24s} {'frames':>6s} {'acc raw':>8s} {'filtered':>8s} {'chg/min raw':>11s} {'filtered':>8s} "
+             f"{'truth':>6s}"]
+    for name, r in [*result["per_env"].items(), ("all", result["all"])]:
+        c = r["changes_per_min"]
+        lines.append(f"{name:24s} {r['frames']:6d} {r['accuracy_raw']:8.3f} {r['accuracy_filtered']:8.3f} "
+                     f"{c['raw']:11.1f} {c['filtered']:8.1f} {c['truth']:6.1f}")
+    lines.append(f"CNN + filter: {result['cnn_filter_ms']:.2f} ms per frame")
+    return "\n".join(lines)
+
+
+
 def format_table(report: dict[str, Any], title: str = "") -> str:
     """The paper's Table II layout: class, precision, recall, F1 (and support), then the accuracy."""
     lines = [title] if title else []

@@ -1,9 +1,11 @@
 """Rendering the image dataset's views and the visible-label rule (docs/architecture.md, "Perception").
 
-The envs of a split get the camera size and jitter and, for the ``shifted`` split, appearance families
-never used by train / val / test (:func:`scenario_overrides`). Each view is rendered with its own
-camera height and pitch (mount height +- 0.15 m, pitch +- 8 deg) after the robot body is moved to the
-pose, so the images look like the env's ``image`` observation (:func:`render_poses`).
+The envs of a split get the camera size and jitter and, for the shifted splits, appearance families
+never used by train / val / test and (``shifted`` only) room proportions outside the training ranges
+(:func:`scenario_overrides`, :mod:`usan_gym.datasets.image_shift`). Each view is rendered with its own
+camera height and pitch (training: mount height +- 0.15 m, pitch +- 8 deg; ``shifted``: outside that)
+after the robot body is moved to the pose, so the images look like the env's ``image`` observation
+(:func:`render_poses`).
 
 Every view then has to show its class (the visible-label rule, :func:`shows_class`, checked on the
 segmentation buffer): a gallery / vending view keeps only when its own landmark covers at least
@@ -21,15 +23,13 @@ from typing import Any
 import numpy as np
 
 from usan_gym.datasets.image_poses import LANDMARKS
+from usan_gym.datasets.image_shift import SHIFTED_LAYOUTS, SHIFTED_V1_APPEARANCE, camera_offsets
 from usan_gym.types import DETECTION_CLASSES
 
-#: Appearance families of the ``shifted`` split, disjoint from the scenario defaults.
-SHIFTED_APPEARANCE: dict[str, Any] = {
-    "texture_styles": ["marble", "tartan", "dots"],
-    "palette": ["pastel", "vivid", "dark"],
-    "light_ambient": [0.35, 0.48],
-    "light_diffuse": [0.62, 0.8],
-}
+#: Appearance families of both shifted splits, disjoint from the scenario defaults.
+SHIFTED_APPEARANCE: dict[str, Any] = SHIFTED_V1_APPEARANCE
+#: The splits rendered under the unseen appearance.
+SHIFTED_SPLITS: tuple[str, ...] = ("shifted", "shifted_v1")
 #: Camera randomization applied to every scenario (pixel size is set per dataset).
 CAMERA_JITTER: dict[str, float] = {"mount_height_jitter": 0.15, "pitch_jitter": 8.0}
 
@@ -45,19 +45,26 @@ MAX_FOREIGN_FRACTION = 0.02  # share of the pixels another class's landmark / ro
 NOT_ROOM_FURNITURE: tuple[str, ...] = ("frame", "door")  # furniture-kind boxes that belong to any room
 
 
-def scenario_overrides(split: str, size: int) -> dict[str, Any]:
-    """The ``scenario_overrides`` of every env of a split: camera size and jitter, shifted appearance."""
+def scenario_overrides(split: str, size: int, scenario: str | None = None) -> dict[str, Any]:
+    """The ``scenario_overrides`` of a split's env of ``scenario``: camera size and jitter, shifted appearance.
+
+    The ``shifted`` split also replaces the layout ranges of ``scenario`` by :data:`SHIFTED_LAYOUTS`'.
+    """
     overrides: dict[str, Any] = {"sensors": {"camera": {"width": int(size), "height": int(size), **CAMERA_JITTER}}}
-    if split == "shifted":
+    if split in SHIFTED_SPLITS:
         overrides["appearance"] = dict(SHIFTED_APPEARANCE)
+    if split == "shifted" and scenario in SHIFTED_LAYOUTS:
+        overrides["layout"] = dict(SHIFTED_LAYOUTS[scenario])
     return overrides
 
 
 def render_poses(env: Any, poses: np.ndarray, rng: np.random.Generator,
-                 content: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                 content: np.ndarray, shifted_camera: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Render ``poses`` (k, 3) in a reset env, each with its own camera height and pitch.
 
-    ``content`` is the world's :func:`content_table` (body id -> content column).
+    ``content`` is the world's :func:`content_table` (body id -> content column); ``shifted_camera``
+    draws the camera offsets outside the training jitter
+    (:func:`usan_gym.datasets.image_shift.camera_offsets`).
 
     Returns:
         Images (k, S, S, 3) uint8 and the share of each image's pixels (k, 3) covered by artworks,
@@ -65,9 +72,10 @@ def render_poses(env: Any, poses: np.ndarray, rng: np.random.Generator,
     """
     world, cam = env.world, env.scenario.sensors.camera
     images, shares = [], []
-    for pose in poses:  # one render call per pose: PyBullet renders one view at a time
-        world.camera_height = cam.mount_height + rng.uniform(-1, 1) * cam.mount_height_jitter
-        world.camera_pitch = np.radians(cam.pitch + rng.uniform(-1, 1) * cam.pitch_jitter)
+    heights, pitches = camera_offsets(rng, len(poses), shifted_camera, cam.mount_height_jitter, cam.pitch_jitter)
+    for pose, dh, dp in zip(poses, heights, pitches, strict=True):  # PyBullet renders one view at a time
+        world.camera_height = cam.mount_height + dh
+        world.camera_pitch = np.radians(cam.pitch + dp)
         world.set_robot_pose(pose)
         rgb, seg = world.camera_image(pose, segmentation=True)
         ids = seg[(seg >= 0) & (seg < len(content))]

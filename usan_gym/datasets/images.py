@@ -16,13 +16,17 @@ lobby, vending area and kitchen), see :data:`SOURCES`. The group task's lobby is
 benches rarely cover 8 % of a view: 2-6 % of its poses passed); the building's lobby, with its group,
 is.
 
-Splits come from disjoint seed ranges: reset seed = ``SPLIT_INDEX * 10**9 + seed * 10**6 +
-source * 10**5 + k`` (``seed`` in [0, 999], at most 10**5 resets per source), and the pose generator of
-each reset is seeded from ``(reset seed, GENERATOR_VERSION)``, so an image follows from its reset seed
-alone and the same arguments give the same dataset. The ``shifted`` split overrides the appearance with
-families never used by train / val / test (:data:`usan_gym.datasets.image_render.SHIFTED_APPEARANCE`);
-the others keep the scenario defaults (textures stripes / checker / noise / blobs / gradient, palettes
-warm / cool / neutral).
+Splits come from disjoint seed ranges inside the data seed set (:data:`usan_gym.seeds.DATA`, disjoint
+from development and evaluation seeds): reset seed = ``DATA.start + SPLIT_INDEX * 10**9 + seed * 10**6 +
+source * 10**5 + k`` (``seed`` in [0, 999], at most 10**5 resets per source; every seed is checked by
+:func:`usan_gym.seeds.check_not_evaluation`), and the pose generator of each reset is seeded from
+``(reset seed, GENERATOR_VERSION)``, so an image follows from its reset seed alone and the same
+arguments give the same dataset. The ``shifted_v1`` split overrides the appearance with families never
+used by train / val / test (:data:`usan_gym.datasets.image_render.SHIFTED_APPEARANCE`); ``shifted`` adds
+unseen artwork styles and machine liveries, room proportions outside the training ranges and camera
+heights / pitches outside the training jitter (:mod:`usan_gym.datasets.image_shift`); the others keep
+the scenario defaults (textures stripes / checker / noise / blobs / gradient, palettes warm / cool /
+neutral).
 
 :func:`generate_images` renders the dataset an :class:`ImageDatasetConfig` describes; the format on
 disk (:func:`usan_gym.datasets.image_store.save_dataset` / ``load_dataset``) is numpy only.
@@ -39,16 +43,20 @@ from tqdm import tqdm
 from usan_gym.datasets.image_poses import VIEWS, sample_poses
 from usan_gym.datasets.image_render import (
     SHIFTED_APPEARANCE,
+    SHIFTED_SPLITS,
     content_table,
     render_poses,
     scenario_overrides,
     shows_class,
 )
+from usan_gym.datasets.image_shift import SHIFTED_CAMERA, SHIFTED_LAYOUTS, restyle_landmarks
 from usan_gym.datasets.image_store import ARRAYS, CLASS_NAMES, FORMAT, ImageDataset
 from usan_gym.envs.social_nav_env import SocialNavEnv
+from usan_gym.seeds import DATA, check_not_evaluation
 
-GENERATOR_VERSION = 6
-SPLITS: tuple[str, ...] = ("train", "val", "test", "shifted")
+GENERATOR_VERSION = 7
+SPLITS: tuple[str, ...] = ("train", "val", "test", "shifted", "shifted_v1")
+SPLIT_STRIDE = 10**9  # reset seeds of one split
 MAX_SEED = 999
 RESETS_PER_SOURCE = 10**5
 
@@ -103,12 +111,15 @@ class ImageDatasetConfig:
 def reset_seed(split: str, seed: int, source: int, k: int) -> int:
     """The env reset seed of the ``k``-th reset of ``source`` in ``split`` (disjoint across splits).
 
-    Formula: ``SPLITS.index(split) * 10**9 + seed * 10**6 + source * 10**5 + k``.
+    Formula: ``DATA.start + SPLITS.index(split) * 10**9 + seed * 10**6 + source * 10**5 + k``, a data seed
+    (:data:`usan_gym.seeds.DATA`), never a development or evaluation seed.
     """
     _check_split_seed(split, seed)
     if not 0 <= k < RESETS_PER_SOURCE:
         raise ValueError(f"reset index must be in [0, {RESETS_PER_SOURCE}), got {k}")
-    return SPLITS.index(split) * 10**9 + seed * 10**6 + source * RESETS_PER_SOURCE + k
+    value = DATA.seed(SPLITS.index(split) * SPLIT_STRIDE + seed * 10**6 + source * RESETS_PER_SOURCE + k)
+    check_not_evaluation(value, f"image dataset split {split!r}")
+    return value
 
 
 def _check_split_seed(split: str, seed: int) -> None:
@@ -178,14 +189,21 @@ class _World:
     rng: np.random.Generator
     people: np.ndarray
     content: np.ndarray
+    shifted: bool = False
 
     @classmethod
-    def reset(cls, env: Any, scenario: str, source: int, seed: int) -> _World:
-        """Reset ``env`` with ``seed``; the pose generator is seeded from (seed, GENERATOR_VERSION)."""
+    def reset(cls, env: Any, scenario: str, source: int, seed: int, shifted: bool = False) -> _World:
+        """Reset ``env`` with ``seed``; the pose generator is seeded from (seed, GENERATOR_VERSION).
+
+        ``shifted``: repaint the landmarks in unseen styles (:func:`restyle_landmarks`, from the same
+        generator) and draw the camera outside the training jitter.
+        """
         env.reset(seed=seed)
         rng = np.random.default_rng((seed, GENERATOR_VERSION))
+        if shifted:
+            restyle_landmarks(env, rng)
         people = env.crowd.positions[np.asarray(env.crowd.active, dtype=bool)]
-        return cls(env, scenario, source, seed, rng, people, content_table(env.layout, env.world))
+        return cls(env, scenario, source, seed, rng, people, content_table(env.layout, env.world), shifted)
 
 
 def generate_images(config: ImageDatasetConfig, progress: bool = False) -> ImageDataset:
@@ -202,12 +220,12 @@ def generate_images(config: ImageDatasetConfig, progress: bool = False) -> Image
         ValueError: When a scenario stops yielding poses.
     """
     quotas = source_quotas(config.per_class)
-    overrides = scenario_overrides(config.split, config.size)
     with tqdm(total=config.per_class * len(CLASS_NAMES), desc=f"images {config.split}", unit="img",
               disable=not progress) as bar:
         collected = _Collected(bar)
         for scenario, quota in quotas.items():
-            _collect_source(config, scenario, quota, overrides, collected)
+            _collect_source(config, scenario, quota, scenario_overrides(config.split, config.size, scenario),
+                            collected)
     images, labels, seeds, poses, sources = (np.concatenate([getattr(p, k) for p in collected.parts])
                                              for k in ARRAYS)
     return ImageDataset(images, labels, seeds, poses, sources, _manifest(config, labels, quotas, collected))
@@ -225,7 +243,8 @@ def _collect_source(config: ImageDatasetConfig, scenario: str, quota: dict[str, 
                 break
             if k >= MAX_RESETS_PER_IMAGE * max(1, sum(quota.values())):
                 raise ValueError(f"scenario {scenario!r} yields too few poses for {remaining}")
-            world = _World.reset(env, scenario, source, reset_seed(config.split, config.seed, source, k))
+            world = _World.reset(env, scenario, source, reset_seed(config.split, config.seed, source, k),
+                                 shifted=config.split == "shifted")
             collected.seeds_used.append(world.reset_seed)
             _collect_world(world, quota, remaining, config.poses_per_reset, collected)
     finally:
@@ -267,7 +286,7 @@ def _render_class(world: _World, cls: str, view: str, want: int) -> ImageDataset
     labels = np.array([CLASS_NAMES.index(env.layout.visual_context_at(q[:2]).value) for q in poses], dtype=np.int64)
     if np.any(labels != CLASS_NAMES.index(cls)):
         raise ValueError(f"pose sampler left the {cls} region in {world.scenario} (seed {world.reset_seed})")
-    images, shares = render_poses(env, poses, world.rng, world.content)
+    images, shares = render_poses(env, poses, world.rng, world.content, shifted_camera=world.shifted)
     keep = np.flatnonzero(shows_class(cls, shares))[:want]
     return ImageDataset(images[keep], labels[keep], np.full(len(keep), world.reset_seed, np.int64),
                         poses[keep].astype(np.float32), np.full(len(keep), world.source, np.int64))
@@ -291,5 +310,14 @@ def _manifest(config: ImageDatasetConfig, labels: np.ndarray, quotas: dict[str, 
         "seeds": {"min": int(min(seeds)), "max": int(max(seeds)), "resets": len(seeds)},
         "poses_per_reset": int(config.poses_per_reset),
         "views": collected.views,
-        "appearance": dict(SHIFTED_APPEARANCE) if config.split == "shifted" else {},
+        "appearance": dict(SHIFTED_APPEARANCE) if config.split in SHIFTED_SPLITS else {},
+        "shift": _shift_manifest(config.split),
     }
+
+
+def _shift_manifest(split: str) -> dict[str, Any]:
+    """What the ``shifted`` split changes beyond the appearance ({} for the other splits)."""
+    if split != "shifted":
+        return {}
+    return {"landmarks": "restyled (usan_gym.datasets.image_shift)", "layouts": SHIFTED_LAYOUTS,
+            "camera": {k: list(v) for k, v in SHIFTED_CAMERA.items()}}

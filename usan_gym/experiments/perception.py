@@ -1,12 +1,15 @@
-"""Perception measured on drives through the envs: label flicker of the context CNN, object localization.
+"""Perception measured on drives through the envs: the visual context (CNN and context filter), object localization.
 
-Both drive real envs with simple controllers (the ground truth only steers, never feeds the agent)
-and compare what the agent's perception reports with the simulator's truth. Deterministic per seed;
-nothing here prints (the CLI does).
+Both drive real envs (the ground truth only steers or scores, never feeds the agent) and compare what
+the agent's perception reports with the simulator's truth: :func:`measure_drive_context` (frame accuracy
+raw and filtered, label changes per minute, ``usan-gym eval-context --drive``) and
+:func:`measure_localization`. :func:`drive_episode` also records the drive-frame dataset
+(:mod:`usan_gym.datasets.drive_frames`). Deterministic per seed; nothing here prints (the CLI does).
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -16,82 +19,193 @@ import numpy as np
 from tqdm import tqdm
 
 import usan_gym  # noqa: F401 - registers the envs
+from usan_gym import agents
+from usan_gym.agent import Agent
 from usan_gym.agents.context_cnn import (
     CLASS_NAMES,
     ContextClassifier,
-    LabelHold,
-    flicker_per_minute,
-    rolling_mean,
+    default_model_path,
+    load_checkpoint,
+    resize,
+    to_tensor,
 )
+from usan_gym.agents.context_filter import filter_sequences
 from usan_gym.agents.localization import ObjectTracker, localize_objects
+from usan_gym.agents.selector import load_selector_config
+from usan_gym.agents.usan_agent import build_context_filter
+from usan_gym.agents.usan_config import UsanConfig
+from usan_gym.experiments.runner import make_agent
 from usan_gym.geometry import point_segment_distance, polygon_edges, world_to_frame
+from usan_gym.seeds import check_not_evaluation
+
+#: The agents that drive perception measurements and drive-frame datasets.
+DRIVERS: tuple[str, ...] = ("goal_seeker", "dwa", "usan")
+#: Envs of the drive measurement (the issue's targets: each room context and the tour).
+DRIVE_EVAL_ENVS: tuple[str, ...] = ("usan/ArtGallery-v0", "usan/VendingMachine-v0", "usan/Hallway-v0", "usan/Other-v0",
+                                    "usan/MultiContext-v0")
+#: First development seed of the drive measurement (500000..: never used for tuning or training).
+DRIVE_EVAL_SEED = 500_000
 
 
-def goal_seeking_action(obs: dict[str, np.ndarray], limits: Any) -> np.ndarray:
-    """A simple controller towards the ``goal`` observation: omega = 1.5 * bearing, v = 0.5 max(0, cos b).
+def make_driver(driver: str, env: gym.Env, seed: int) -> Agent:
+    """The agent that drives a perception measurement or a drive-frame dataset (one of :data:`DRIVERS`).
 
-    Returns the normalized action (2,) (see :meth:`usan_gym.types.RobotLimits.normalize`).
+    ``goal_seeker``: :class:`usan_gym.agents.reference.GoalSeekingAgent` (blind, fast); ``dwa`` and
+    ``usan``: :func:`usan_gym.experiments.runner.make_agent`'s (DWA going for USAN's join goal, the USAN
+    agent with the shipped CNN and the context filter of ``configs/agents/usan.yaml``).
     """
-    _, bearing = float(obs["goal"][0]), float(obs["goal"][1])
-    omega = float(np.clip(1.5 * bearing, -limits.omega_max, limits.omega_max))
-    v = 0.5 * max(0.0, float(np.cos(bearing)))
-    return limits.normalize(v, omega)
+    if driver not in DRIVERS:
+        raise ValueError(f"unknown driver {driver!r}; known: {list(DRIVERS)}")
+    if driver == "goal_seeker":
+        return agents.GoalSeekingAgent(env.unwrapped.limits)
+    return make_agent(driver, env, seed)
 
 
-def _held_labels(leaders: np.ndarray, hold: int) -> np.ndarray:
-    """One episode's leading classes through a fresh :class:`usan_gym.agents.context_cnn.LabelHold`."""
-    label_hold = LabelHold(hold)
-    return np.array([label_hold.update(int(k)) for k in leaders], dtype=np.int64)
+def drive_episode(env: gym.Env, agent: Agent, seed: int, frame_every: int,
+                  max_steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One episode's camera frames (F, S, S, 3) uint8, true contexts (F,) and robot poses (F, 3) [m, m, rad].
+
+    A frame is taken at steps 0, ``frame_every``, ... (before the step's action; the USAN agent runs its
+    CNN on the same steps when ``frame_every`` is its ``cnn_every``), up to ``max_steps`` steps or the
+    episode's end. The label is ``info["visual_context"]`` (index into :data:`CLASS_NAMES`).
+    """
+    obs, info = env.reset(seed=seed)
+    agent.reset()
+    images, labels, poses = [], [], []
+    start = True
+    for step in range(max_steps):
+        if step % frame_every == 0:
+            images.append(np.asarray(obs["image"], dtype=np.uint8))
+            labels.append(CLASS_NAMES.index(info["visual_context"]))
+            poses.append(np.asarray(env.unwrapped.state.robot_pose, dtype=np.float32))
+        agent.observe_info(info)
+        action, _ = agent.predict(obs, episode_start=np.array([start]), deterministic=True)
+        start = False
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+    return np.stack(images), np.asarray(labels, dtype=np.int64), np.stack(poses)
 
 
-def measure_flicker(steps: int = 1000, seed: int = 0, windows: tuple[int, ...] = (5,),
-                    model_path: str | Path | None = None, progress: bool = False,
-                    hold: int = 3) -> dict[str, Any]:
-    """Drive the MultiContext tour with :func:`goal_seeking_action` and classify every frame.
+def _changes_per_minute(labels: np.ndarray, starts: np.ndarray, frame_period: float) -> float:
+    """Label changes per minute of a sequence cut into episodes at ``starts`` (changes across a cut do not count)."""
+    y = np.asarray(labels)
+    if len(y) < 2:
+        return 0.0
+    change = y[1:] != y[:-1]
+    change[np.asarray(starts, dtype=np.int64)[(starts > 0) & (starts < len(y))] - 1] = False
+    return float(np.count_nonzero(change) / (len(y) * frame_period / 60.0))
 
-    Episodes that end (collision, success) are followed by a reset with the next seed until ``steps``
-    frames are classified. Flicker = label changes per minute (:func:`flicker_per_minute`), raw and with
-    the rolling mean over each of ``windows`` frames (restarted per episode, as
-    ``ContextClassifier.reset()`` does), and each of those with the label held for ``hold`` frames
-    (:class:`usan_gym.agents.context_cnn.LabelHold`); accuracy against ``info["visual_context"]``.
+
+def dwell_time(labels: np.ndarray, starts: np.ndarray, frame_period: float) -> float:
+    """Mean time [s] the true context stays the same: frames x period / runs (a run ends at a change or a cut)."""
+    y = np.asarray(labels)
+    cuts = np.zeros(len(y), dtype=bool)
+    cuts[np.asarray(starts, dtype=np.int64)[np.asarray(starts) < len(y)]] = True
+    cuts[0] = True
+    cuts[1:] |= y[1:] != y[:-1]
+    return float(len(y) * frame_period / max(int(cuts.sum()), 1))
+
+
+def _scores(pred: np.ndarray, filtered: np.ndarray, truth: np.ndarray, starts: np.ndarray,
+            frame_period: float) -> dict[str, Any]:
+    """Frame accuracy raw / filtered, per class, and label changes per minute of one set of drives."""
+    per_class = {CLASS_NAMES[c]: {"frames": int(np.sum(truth == c)), "raw": float(np.mean(pred[truth == c] == c)),
+                                  "filtered": float(np.mean(filtered[truth == c] == c))} for c in np.unique(truth)}
+    return {
+        "frames": int(len(truth)), "accuracy_raw": float(np.mean(pred == truth)),
+        "accuracy_filtered": float(np.mean(filtered == truth)), "per_class": per_class,
+        "changes_per_min": {"raw": _changes_per_minute(pred, starts, frame_period),
+                            "filtered": _changes_per_minute(filtered, starts, frame_period),
+                            "truth": _changes_per_minute(truth, starts, frame_period)},
+        "dwell_time_truth_s": dwell_time(truth, starts, frame_period),
+    }
+
+
+def cnn_filter_ms(classifier: ContextClassifier, image: np.ndarray, runs: int = 50) -> float:
+    """Median wall time [ms] of one :meth:`ContextClassifier.predict` (CNN + filter) on one frame."""
+    classifier.predict(image)  # warm-up (first call allocates)
+    times = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        classifier.predict(image)
+        times.append(time.perf_counter() - t0)
+    classifier.reset()
+    return 1000.0 * float(np.median(times))
+
+
+def measure_drive_context(env_ids: Sequence[str] = DRIVE_EVAL_ENVS, drivers: Sequence[str] = ("goal_seeker", "dwa"),
+                          episodes: int = 3, seed: int = DRIVE_EVAL_SEED, max_steps: int = 1500,
+                          model_path: str | Path | None = None, config: UsanConfig | None = None,
+                          progress: bool = False) -> dict[str, Any]:
+    """The visual context on drives, raw CNN and after the context filter, against ``info["visual_context"]``.
+
+    Each driver drives ``episodes`` episodes of every env on the development seeds ``seed + k`` (the
+    default 500000.. are kept for this measurement: nothing is tuned on them); a frame is taken every
+    ``perception.cnn_every`` steps, as the agent's CNN runs. The frames are classified in one batch and
+    the labels replayed through the agent's :class:`~usan_gym.agents.context_filter.ContextFilter`
+    (``config.context_filter``, restarted per episode): the same labels and beliefs the agent has on
+    those frames. Label changes per minute count within episodes only.
 
     Returns:
-        {"steps", "seconds", "seed", "episodes", "flicker_raw_per_min", "flicker_truth_per_min",
-        "accuracy_raw", "recall_raw": {class: share of its frames labelled right} (classes the drive
-        visits), "smoothed": {window: {"flicker_per_min", "accuracy", "held_flicker_per_min", "held_accuracy"}}}.
+        {"seeds": [first, last], "drivers", "episodes", "frame_period_s", "filter": {...}, "model",
+        "per_env": {env: {"frames", "accuracy_raw", "accuracy_filtered", "per_class": {class: {"frames",
+        "raw", "filtered"}}, "changes_per_min": {"raw", "filtered", "truth"}, "dwell_time_truth_s"}},
+        "all": the same over every env, "cnn_filter_ms": median per frame (one thread)}.
     """
-    clf = ContextClassifier.pretrained(window=1, path=model_path)
-    env = gym.make("usan/MultiContext-v0")
-    probs, truth, episode_starts = [], [], []
-    try:
-        obs, info = env.reset(seed=seed)
-        for _ in tqdm(range(steps), desc="flicker", unit="step", disable=not progress):
-            probs.append(clf.probabilities(obs["image"]))
-            truth.append(CLASS_NAMES.index(info["visual_context"]))
-            obs, _, terminated, truncated, info = env.step(goal_seeking_action(obs, env.unwrapped.limits))
-            if terminated or truncated:
-                episode_starts.append(len(probs))
-                obs, info = env.reset(seed=seed + len(episode_starts))
-        dt = env.unwrapped.dt
-    finally:
-        env.close()
-    p, y = np.asarray(probs), np.asarray(truth)
-    raw = p.argmax(axis=1)
-    bounds = [0, *episode_starts, len(p)]
-    smoothed = {}
-    episodes = [(a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
-    for w in windows:
-        lab = np.concatenate([rolling_mean(p[a:b], w) for a, b in episodes]).argmax(axis=1)
-        held = np.concatenate([_held_labels(lab[a:b], hold) for a, b in episodes])
-        smoothed[str(w)] = {"flicker_per_min": flicker_per_minute(lab, dt), "accuracy": float(np.mean(lab == y)),
-                            "held_flicker_per_min": flicker_per_minute(held, dt),
-                            "held_accuracy": float(np.mean(held == y))}
-    return {
-        "steps": int(len(p)), "seconds": float(len(p) * dt), "seed": int(seed), "episodes": len(episode_starts) + 1,
-        "flicker_raw_per_min": flicker_per_minute(raw, dt), "flicker_truth_per_min": flicker_per_minute(y, dt),
-        "accuracy_raw": float(np.mean(raw == y)), "smoothed": smoothed,
-        "recall_raw": {CLASS_NAMES[c]: float(np.mean(raw[y == c] == c)) for c in np.unique(y)},
-    }
+    config = config or load_selector_config()
+    check_not_evaluation(range(seed, seed + episodes), "the drive measurement of the context filter")
+    model, _ = load_checkpoint(default_model_path() if model_path is None else model_path)
+    every = config.perception.cnn_every
+    result: dict[str, Any] = {"per_env": {}}
+    collected: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    bar = tqdm(total=len(env_ids) * len(drivers) * episodes, desc="drive context", unit="episode",
+               disable=not progress)
+    for env_id in env_ids:
+        env = gym.make(env_id)
+        try:
+            period = every * env.unwrapped.dt
+            frames, truth, starts = [], [], []
+            for driver in drivers:
+                for k in range(episodes):
+                    agent = make_driver(driver, env, seed + k)
+                    images, labels, _ = drive_episode(env, agent, seed + k, every, max_steps)
+                    starts.append(sum(len(f) for f in frames))
+                    frames.append(images)
+                    truth.append(labels)
+                    bar.update(1)
+        finally:
+            env.close()
+        y, st = np.concatenate(truth), np.asarray(starts)
+        pred = predict_batch(model, np.concatenate(frames))
+        cf = build_context_filter(config, period / every)
+        filtered = filter_sequences(pred, cf.likelihood, cf.h, st).argmax(axis=1)
+        result["per_env"][env_id] = _scores(pred, filtered, y, st, period)
+        collected.append((pred, filtered, y, st))
+    bar.close()
+    offsets = np.cumsum([0] + [len(c[2]) for c in collected[:-1]])
+    result["all"] = _scores(*(np.concatenate([c[i] for c in collected]) for i in range(3)),
+                            np.concatenate([c[3] + o for c, o in zip(collected, offsets, strict=True)]), period)
+    clf = ContextClassifier(model, build_context_filter(config, period / every))
+    result["cnn_filter_ms"] = cnn_filter_ms(clf, np.concatenate(frames)[0])
+    result.update({"seeds": [int(seed), int(seed + episodes - 1)], "drivers": list(drivers), "episodes": int(episodes),
+                   "frame_period_s": period, "model": str(model_path or default_model_path()),
+                   "filter": {"dwell_time": config.context_filter.dwell_time, "floor": config.context_filter.floor,
+                              "hazard_per_frame": cf.h,
+                              "confusion": [list(r) for r in config.context_filter.confusion]}})
+    return result
+
+
+def predict_batch(model: Any, images: np.ndarray, batch_size: int = 256) -> np.ndarray:
+    """Arg-max labels (N,) of a ``ContextCNN`` on uint8 images (N, H, W, 3), resized to its input when needed."""
+    # lazy: torch takes about a second to import; only running the network needs it
+    import torch
+
+    out = []
+    with torch.no_grad():
+        for i in range(0, len(images), batch_size):
+            out.append(model(resize(to_tensor(images[i:i + batch_size]), model.input_size)).argmax(dim=1).numpy())
+    return np.concatenate(out) if out else np.zeros(0, dtype=np.int64)
 
 
 def _box_targets(layout: Any, pose: np.ndarray) -> dict[str, tuple[np.ndarray, list[np.ndarray]]]:

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -383,9 +383,32 @@ def _meta(model: nn.Module, history: list[dict[str, float]], best_epoch: int, co
 
 
 # ----------------------------------------------------------------------------- dataset folders
-def train_context_files(train_dir: str | Path, val_dir: str | Path, out: str | Path,
-                        config: ContextTrainConfig | None = None, init: str | Path | None = None) -> ContextTrainResult:
-    """Train on two dataset folders, write the checkpoint ``out`` and its card ``out`` with suffix ``.json``.
+def load_datasets(folders: str | Path | Sequence[str | Path]) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]]]:
+    """Images and labels of one or more dataset folders, concatenated, and each folder's manifest summary.
+
+    A curated split (:mod:`usan_gym.datasets.images`) and drive frames (:mod:`usan_gym.datasets.drive_frames`)
+    can be mixed; all must have the same image size.
+
+    Raises:
+        ValueError: When the folders hold images of different sizes or no folder is given.
+    """
+    paths = [folders] if isinstance(folders, str | Path) else list(folders)
+    if not paths:
+        raise ValueError("no dataset folder given")
+    sets = [load_dataset(p) for p in paths]
+    shapes = {ds.images.shape[1:] for ds in sets}
+    if len(shapes) != 1:
+        raise ValueError(f"datasets {[str(p) for p in paths]} have different image shapes {sorted(shapes)}")
+    summary = [{"folder": str(p), "size": len(ds),
+                **{k: ds.manifest.get(k) for k in ("split", "counts", "seeds", "generator_version")}}
+               for p, ds in zip(paths, sets, strict=True)]
+    return (np.concatenate([ds.images for ds in sets]), np.concatenate([ds.labels for ds in sets]), summary)
+
+
+def train_context_files(train_dir: str | Path | Sequence[str | Path], val_dir: str | Path | Sequence[str | Path],
+                        out: str | Path, config: ContextTrainConfig | None = None,
+                        init: str | Path | None = None) -> ContextTrainResult:
+    """Train on dataset folders, write the checkpoint ``out`` and its card ``out`` with suffix ``.json``.
 
     The checkpoint is rewritten at every better epoch (a stopped run keeps its best one). Its final meta
     adds ``train_wall_clock_s``, ``lr_patience``, ``init`` (the continued checkpoint, if any), ``data``
@@ -393,8 +416,8 @@ def train_context_files(train_dir: str | Path, val_dir: str | Path, out: str | P
     ``{"meta", "history"}``.
 
     Args:
-        train_dir: Training dataset folder (:func:`usan_gym.datasets.image_store.load_dataset`).
-        val_dir: Validation dataset folder.
+        train_dir: Training dataset folder(s) (:func:`load_datasets`: curated splits and drive frames).
+        val_dir: Validation dataset folder(s) (early stopping on their union).
         out: Checkpoint file (.pt).
         config: The run's settings.
         init: A checkpoint to continue from (same input size and fc widths), or None.
@@ -403,10 +426,11 @@ def train_context_files(train_dir: str | Path, val_dir: str | Path, out: str | P
         The result, with ``wall_s`` set.
     """
     config = config or ContextTrainConfig()
-    train, val = load_dataset(train_dir), load_dataset(val_dir)
-    init_model, init_meta = (None, {}) if init is None else load_checkpoint(init, input_size=int(train.images.shape[1]))
+    train_images, train_labels, train_sets = load_datasets(train_dir)
+    val_images, val_labels, val_sets = load_datasets(val_dir)
+    init_model, init_meta = (None, {}) if init is None else load_checkpoint(init, input_size=int(train_images.shape[1]))
     t0 = time.perf_counter()
-    result = train_context(train.images, train.labels, val.images, val.labels, config, init=init_model,
+    result = train_context(train_images, train_labels, val_images, val_labels, config, init=init_model,
                            on_best=lambda m, meta: save_checkpoint(m, meta, out))
     result.wall_s = time.perf_counter() - t0
     meta = result.meta
@@ -416,8 +440,9 @@ def train_context_files(train_dir: str | Path, val_dir: str | Path, out: str | P
         meta["init"] = {"checkpoint": str(init), "seed": init_meta.get("seed"), "epochs": init_meta.get("epochs"),
                         "best_epoch": init_meta.get("best_epoch"),
                         "val_accuracy": init_meta.get("metrics", {}).get("val_accuracy")}
-    meta["data"] = {"train": str(train_dir), "val": str(val_dir), "train_size": len(train), "val_size": len(val)}
-    meta["metrics"]["val"] = evaluate(result.model, val.images, val.labels)
+    meta["data"] = {"train": train_sets, "val": val_sets, "train_size": int(len(train_labels)),
+                    "val_size": int(len(val_labels))}
+    meta["metrics"]["val"] = evaluate(result.model, val_images, val_labels)
     path = save_checkpoint(result.model, meta, out)
     path.with_suffix(".json").write_text(json.dumps({"meta": meta, "history": result.history}, indent=2) + "\n")
     return result

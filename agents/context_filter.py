@@ -1,0 +1,148 @@
+"""The context filter: a discrete Bayes filter over the visual contexts, between the CNN and the selector.
+
+One mechanism replaces the CNN's rolling mean, the label hold and the selector's fallback hold
+(docs/architecture.md, "Perception"). The belief b_t (K,) over the K = 4 visual contexts
+(:data:`usan_gym.types.VISUAL_CONTEXTS` order) is advanced once per CNN frame:
+
+* **transition** (contexts persist): the robot stays in its region with probability 1 - h per frame
+  and otherwise moves to one of the other K - 1 contexts, each equally likely, so
+  b'_i = (1 - h) b_i + h (1 - b_i) / (K - 1), with the hazard h = frame period / dwell time (the
+  expected time the robot spends in one region, measured from the layouts' drives);
+* **observation** (the CNN's measured confusion on drive frames): the CNN's arg-max label z is an
+  observation with likelihood P(z | context i) = C[i, z], the row-normalized confusion matrix C (rows
+  true context, columns CNN label) floored at ``floor`` so that no single frame can rule a context
+  out: b_i ∝ b'_i max(C[i, z], floor).
+
+The label is arg-max b and its confidence max b. Because the transition puts at least h / (K - 1) on
+every context before each update, a real change is followed within a bounded number of frames
+(:meth:`ContextFilter.switch_frames`); because C says how often a room's frames read as another class
+(a gallery's side walls read as hallway), a burst of such frames shifts the belief by the likelihood
+ratio C[j, z] / C[i, z] per frame, not by a vote. Everything is vectorized over a batch of B
+independent beliefs (B, K) (:func:`filter_step`, :func:`filter_sequences`); :class:`ContextFilter`
+holds one belief for the agent.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+#: Confusion entries below this are raised to it (a likelihood no frame can drive to 0).
+DEFAULT_FLOOR = 0.01
+
+
+def observation_model(confusion: Sequence[Sequence[float]] | np.ndarray, floor: float = DEFAULT_FLOOR) -> np.ndarray:
+    """The likelihood table L (K, K), L[i, z] = P(CNN label z | context i), from a confusion matrix.
+
+    Rows of ``confusion`` (counts or rates; rows true context, columns CNN label) are normalized to sum
+    to 1, then floored at ``floor``.
+
+    Raises:
+        ValueError: For a non-square or non-finite matrix, a negative entry, an empty row or a floor
+            outside (0, 1 / K).
+    """
+    c = np.asarray(confusion, dtype=np.float64)
+    if c.ndim != 2 or c.shape[0] != c.shape[1] or c.shape[0] < 2:
+        raise ValueError(f"confusion must be a square (K, K) matrix with K >= 2, got shape {c.shape}")
+    if not np.all(np.isfinite(c)) or np.any(c < 0):
+        raise ValueError("confusion entries must be finite and non-negative")
+    rows = c.sum(axis=1)
+    if np.any(rows <= 0):
+        empty = np.flatnonzero(rows <= 0).tolist()
+        raise ValueError(f"every confusion row needs a positive sum (rows {empty} are empty)")
+    if not 0.0 < floor < 1.0 / len(c):
+        raise ValueError(f"floor must be in (0, 1/K) = (0, {1.0 / len(c):.3f}), got {floor}")
+    return np.maximum(c / rows[:, None], floor)
+
+
+def hazard(frame_period: float, dwell_time: float) -> float:
+    """Per-frame probability h = frame_period / dwell_time of leaving the region (0 < h < 1).
+
+    Raises:
+        ValueError: For a non-positive period or a dwell time not longer than one frame.
+    """
+    if not frame_period > 0 or not dwell_time > frame_period:
+        raise ValueError(f"need frame_period > 0 and dwell_time > frame_period, got {frame_period} s, {dwell_time} s")
+    return float(frame_period / dwell_time)
+
+
+def filter_step(belief: np.ndarray, labels: np.ndarray, likelihood: np.ndarray, h: float) -> np.ndarray:
+    """One transition + observation update of B beliefs (B, K) with CNN labels (B,); returns (B, K).
+
+    b'_i = (1 - h) b_i + h (1 - b_i) / (K - 1); b_i ∝ b'_i L[i, z] (see the module docstring).
+    """
+    b = np.asarray(belief, dtype=np.float64)
+    k = b.shape[-1]
+    predicted = (1.0 - h) * b + h * (1.0 - b) / (k - 1)
+    posterior = predicted * likelihood[:, np.asarray(labels, dtype=np.int64)].T
+    return posterior / posterior.sum(axis=-1, keepdims=True)
+
+
+def filter_sequences(labels: np.ndarray, likelihood: np.ndarray, h: float,
+                     starts: np.ndarray | None = None) -> np.ndarray:
+    """Beliefs (T, K) of a label sequence (T,), restarted from the uniform belief at each index in ``starts``.
+
+    The sequence's episodes are cut at ``starts`` (0 is always a start) and filtered side by side, one
+    vectorized :func:`filter_step` per time index over all episodes.
+    """
+    y = np.asarray(labels, dtype=np.int64)
+    k = likelihood.shape[0]
+    bounds = np.unique(np.concatenate([[0], np.asarray([] if starts is None else starts, dtype=np.int64), [len(y)]]))
+    lo, hi = bounds[:-1], bounds[1:]
+    out = np.zeros((len(y), k))
+    belief = np.full((len(lo), k), 1.0 / k)
+    for t in range(int((hi - lo).max(initial=0))):  # time steps; the episodes run in parallel
+        live = lo + t < hi
+        belief[live] = filter_step(belief[live], y[lo[live] + t], likelihood, h)
+        out[lo[live] + t] = belief[live]
+    return out
+
+
+class ContextFilter:
+    """The agent's belief over the visual contexts (see the module docstring).
+
+    Args:
+        confusion: (K, K) confusion of the CNN on drive frames (rows true context, columns label).
+        frame_period: Time between two CNN frames [s] (``cnn_every`` control steps).
+        dwell_time: Expected time the robot stays in one region [s].
+        floor: Smallest likelihood of a label (0 < floor < 1 / K).
+
+    Raises:
+        ValueError: For a bad matrix, period, dwell time or floor.
+    """
+
+    def __init__(self, confusion: Sequence[Sequence[float]] | np.ndarray, frame_period: float, dwell_time: float,
+                 floor: float = DEFAULT_FLOOR) -> None:
+        self.likelihood = observation_model(confusion, floor)
+        self.h = hazard(frame_period, dwell_time)
+        self.k = len(self.likelihood)
+        self.reset()
+
+    def reset(self) -> None:
+        """The uniform belief (an episode start: nothing seen yet)."""
+        self.belief = np.full(self.k, 1.0 / self.k)
+
+    def update(self, label: int) -> np.ndarray:
+        """Advance by one CNN frame labelled ``label``; returns the belief (K,) (a copy)."""
+        if not 0 <= int(label) < self.k:
+            raise ValueError(f"label must be in [0, {self.k}), got {label}")
+        self.belief = filter_step(self.belief[None], np.array([int(label)]), self.likelihood, self.h)[0]
+        return self.belief.copy()
+
+    def steady_belief(self, context: int, frames: int = 200) -> np.ndarray:
+        """The belief (K,) after ``frames`` frames that all read ``context`` (the filter's fixed point)."""
+        return filter_sequences(np.full(frames, int(context)), self.likelihood, self.h)[-1]
+
+    def switch_frames(self, source: int, target: int, limit: int = 1000) -> int:
+        """Frames of label ``target`` after which arg-max b is ``target``, starting from steady ``source``.
+
+        The bound on how long a real change takes (each frame of the new context read correctly), or
+        ``limit`` when it never switches.
+        """
+        belief = self.steady_belief(source)[None]
+        for n in range(1, limit + 1):
+            belief = filter_step(belief, np.array([int(target)]), self.likelihood, self.h)
+            if int(np.argmax(belief[0])) == int(target):
+                return n
+        return limit

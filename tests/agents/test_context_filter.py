@@ -1,0 +1,115 @@
+"""The context filter: a discrete Bayes filter over the visual contexts (usan_gym.agents.context_filter)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from usan_gym.agents.context_filter import (
+    ContextFilter,
+    filter_sequences,
+    filter_step,
+    hazard,
+    observation_model,
+)
+from usan_gym.agents.selector import load_selector_config
+from usan_gym.agents.usan_agent import build_context_filter
+
+#: A drive-like confusion (rows true art_gallery, hallway, other, vending_machine; columns the CNN's label):
+#: a gallery's frames often read as hallway or other (its side walls), a hallway's almost never as a gallery.
+DRIVE_CONFUSION = np.array([[50, 30, 18, 2], [1, 90, 8, 1], [2, 20, 72, 6], [2, 20, 25, 53]], dtype=float)
+ART, HALL, OTHER, VEND = range(4)
+
+
+def _filter(dwell: float = 14.0) -> ContextFilter:
+    return ContextFilter(DRIVE_CONFUSION, frame_period=0.2, dwell_time=dwell)
+
+
+def test_it_converges_on_a_steady_context() -> None:
+    f = _filter()
+    rng = np.random.default_rng(0)
+    likelihood = observation_model(DRIVE_CONFUSION)
+    for true in range(4):  # labels drawn from the confusion row of the true context
+        f.reset()
+        labels = rng.choice(4, size=150, p=likelihood[true] / likelihood[true].sum())
+        beliefs = np.array([f.update(z) for z in labels])
+        assert np.allclose(beliefs.sum(axis=1), 1.0)
+        assert np.mean(beliefs[50:].argmax(axis=1) == true) > 0.9, true
+    steady = f.steady_belief(HALL)
+    assert steady.argmax() == HALL and steady[HALL] > 0.99
+    # The transition keeps every context reachable: at least h / (K - 1) before each update.
+    assert steady.min() > 0
+
+
+def test_it_holds_through_a_short_misclassification_burst() -> None:
+    f = _filter()
+    for _ in range(60):
+        f.update(ART)
+    burst = [f.update(HALL) for _ in range(3)] + [f.update(OTHER) for _ in range(3)]
+    assert all(b.argmax() == ART for b in burst)
+    # The raw labels would have switched twice; a rolling vote of 5 frames would have too.
+    assert f.switch_frames(ART, HALL) > 3 and f.switch_frames(ART, OTHER) > 3
+
+
+def test_it_switches_within_a_bounded_number_of_frames() -> None:
+    f = _filter()
+    bound = max(f.switch_frames(a, b) for a in range(4) for b in range(4) if a != b)
+    assert bound <= 15  # 3 s at 5 CNN frames per second
+    for a, b in [(ART, HALL), (HALL, VEND), (OTHER, ART), (VEND, OTHER)]:
+        f.reset()
+        for _ in range(100):
+            f.update(a)
+        n = next(i for i in range(1, 100) if f.update(b).argmax() == b)
+        assert n == f.switch_frames(a, b) <= bound
+    # A shorter dwell time (contexts change more often) switches sooner.
+    assert _filter(dwell=2.0).switch_frames(ART, HALL) < f.switch_frames(ART, HALL)
+
+
+def test_vectorized_sequences_match_the_stateful_filter() -> None:
+    f = _filter()
+    rng = np.random.default_rng(1)
+    labels = rng.integers(0, 4, 90)
+    starts = np.array([0, 30, 55])
+    batch = filter_sequences(labels, f.likelihood, f.h, starts)
+    one_by_one = []
+    for t, z in enumerate(labels):
+        if t in starts:
+            f.reset()
+        one_by_one.append(f.update(int(z)))
+    np.testing.assert_allclose(batch, np.array(one_by_one), atol=1e-12)
+    two = filter_step(np.full((2, 4), 0.25), np.array([ART, VEND]), f.likelihood, f.h)
+    assert two[0].argmax() == ART and two[1].argmax() == VEND
+
+
+def test_observation_model_normalizes_and_floors() -> None:
+    lik = observation_model([[2, 2, 0, 0], [0, 4, 0, 0], [0, 0, 1, 0], [0, 0, 0, 3]], floor=0.01)
+    assert lik[0].tolist() == [0.5, 0.5, 0.01, 0.01] and lik[1, 1] == 1.0
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    (dict(confusion=np.ones((4, 3))), "square"),
+    (dict(confusion=[[1, 0], [0, 0]]), "positive sum"),
+    (dict(confusion=[[1, -1], [0, 1]]), "non-negative"),
+    (dict(confusion=[[1, np.nan], [0, 1]]), "finite"),
+    (dict(floor=0.3), "floor must be in"),
+    (dict(floor=0.0), "floor must be in"),
+    (dict(frame_period=0.0), "frame_period > 0"),
+    (dict(dwell_time=0.1), "dwell_time > frame_period"),
+])
+def test_bad_parameters_raise_clear_errors(kwargs: dict, match: str) -> None:
+    args = dict(confusion=DRIVE_CONFUSION, frame_period=0.2, dwell_time=14.0) | kwargs
+    with pytest.raises(ValueError, match=match):
+        ContextFilter(**args)
+    with pytest.raises(ValueError, match="label"):
+        _filter().update(4)
+    assert hazard(0.2, 14.0) == pytest.approx(0.2 / 14.0)
+
+
+def test_the_shipped_filter_holds_and_switches() -> None:
+    """The agent's filter (configs/agents/usan.yaml): the measured confusion, one frame per cnn_every steps."""
+    config = load_selector_config()
+    f = build_context_filter(config, dt=0.1)
+    assert f.h == pytest.approx(config.perception.cnn_every * 0.1 / config.context_filter.dwell_time)
+    switch = np.array([[f.switch_frames(a, b) for b in range(4)] for a in range(4) if True])
+    off = switch[~np.eye(4, dtype=bool)]
+    assert off.min() >= 2 and off.max() <= 15  # one stray frame never switches; a real change does within 3 s

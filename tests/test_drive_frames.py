@@ -1,0 +1,94 @@
+"""Drive frames (usan_gym.datasets.drive_frames) and the drive measurement of the context filter."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from usan_gym.cli.context import register
+from usan_gym.datasets.drive_frames import DRIVE_ENVS, DriveFramesConfig, drive_seed, generate_drive_frames
+from usan_gym.datasets.image_store import CLASS_NAMES, load_dataset
+from usan_gym.envs.social_nav_env import SocialNavEnv
+from usan_gym.experiments.perception import dwell_time, measure_drive_context
+from usan_gym.seeds import DATA, DEVELOPMENT, EVALUATION
+
+
+@pytest.fixture(scope="module")
+def frames():
+    config = DriveFramesConfig({"goal_seeker": 1, "dwa": 1}, envs=("usan/ArtGallery-v0", "usan/MultiContext-v0"),
+                               seed=2, frame_every=2, max_steps=30, size=16)
+    return generate_drive_frames(config)
+
+
+def test_frames_are_labelled_with_the_region_of_the_robot(frames) -> None:
+    ds = frames
+    assert ds.images.shape[1:] == (16, 16, 3) and ds.images.dtype == np.uint8
+    m = ds.manifest
+    assert m["split"] == "drive" and len(m["episodes"]) == 4 and sum(e["frames"] for e in m["episodes"]) == len(ds)
+    assert sum(m["counts"].values()) == len(ds) and m["drivers"] == {"goal_seeker": 1, "dwa": 1}
+    assert all(e["frames"] <= 15 for e in m["episodes"])  # 30 steps, one frame every 2
+    env = SocialNavEnv("multi_context", observe=["velocity"])
+    try:
+        for i in np.linspace(0, len(ds) - 1, 6).astype(int):
+            if not m["sources"][ds.sources[i]].endswith("MultiContext-v0"):
+                continue
+            env.reset(seed=int(ds.seeds[i]))
+            assert env.layout.visual_context_at(ds.poses[i, :2]).value == CLASS_NAMES[ds.labels[i]]
+    finally:
+        env.close()
+
+
+def test_drive_worlds_are_data_seeds_never_evaluation_seeds(frames) -> None:
+    seeds = np.unique(frames.seeds)
+    assert all(int(s) in DATA for s in seeds) and not any(int(s) in EVALUATION for s in seeds)
+    lo = drive_seed(0, "goal_seeker", DRIVE_ENVS[0], 0)
+    hi = drive_seed(999, "usan", DRIVE_ENVS[-1], 10**4 - 1)
+    assert lo in DATA and hi in DATA and lo < hi
+    assert drive_seed(0, "dwa", DRIVE_ENVS[0], 0) != drive_seed(1, "dwa", DRIVE_ENVS[0], 0)
+    with pytest.raises(ValueError, match="seed must be"):
+        drive_seed(1000, "dwa", DRIVE_ENVS[0], 0)
+    with pytest.raises(ValueError, match="unknown driver"):
+        drive_seed(0, "teleop", DRIVE_ENVS[0], 0)
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    (dict(episodes={"teleop": 1}), "episodes must map"),
+    (dict(episodes={"dwa": -1}), "episodes must map"),
+    (dict(episodes={"dwa": 1}, envs=("usan/Moon-v0",)), "envs must be"),
+    (dict(episodes={"dwa": 1}, seed=1000), "seed must be"),
+    (dict(episodes={"dwa": 1}, frame_every=0), "frame_every"),
+])
+def test_bad_drive_configs_are_refused(kwargs: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        DriveFramesConfig(**kwargs)
+
+
+def test_drive_frames_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers())
+    args = parser.parse_args(["dataset", "drive-frames", "--goal-seeker", "1", "--envs", "usan/Hallway-v0",
+                              "--max-steps", "10", "--size", "16", "--seed", "3", "--out", str(tmp_path / "d")])
+    assert args.func(args) == 0
+    ds = load_dataset(tmp_path / "d")
+    assert len(ds) == 5 and set(ds.labels.tolist()) == {CLASS_NAMES.index("hallway")}
+    assert "wrote 5 drive frames" in capsys.readouterr().out
+
+
+def test_dwell_time_counts_runs_within_episodes() -> None:
+    labels = np.array([0, 0, 0, 1, 1, 1, 1, 1, 2, 2])
+    assert dwell_time(labels, np.array([0]), 0.5) == pytest.approx(10 * 0.5 / 3)
+    assert dwell_time(labels, np.array([0, 5]), 0.5) == pytest.approx(10 * 0.5 / 4)  # a cut ends a run
+
+
+def test_drive_measurement_scores_raw_and_filtered_labels() -> None:
+    out = measure_drive_context(("usan/Hallway-v0",), ("goal_seeker",), episodes=1, max_steps=20)
+    r = out["per_env"]["usan/Hallway-v0"]
+    assert r["frames"] == 10 and set(r["per_class"]) == {"hallway"}
+    assert 0 <= r["accuracy_raw"] <= 1 and 0 <= r["accuracy_filtered"] <= 1
+    assert r["changes_per_min"]["truth"] == 0.0 and out["all"]["frames"] == 10
+    assert out["seeds"] == [500000, 500000] and out["seeds"][0] in DEVELOPMENT and out["cnn_filter_ms"] > 0
+    with pytest.raises(ValueError, match="evaluation seed"):
+        measure_drive_context(("usan/Hallway-v0",), ("goal_seeker",), episodes=1, seed=EVALUATION.start)
