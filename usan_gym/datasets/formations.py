@@ -7,7 +7,10 @@ lets it stand (sway, queue members settle) for a few control steps, and the
 :class:`usan_gym.envs.tracking.PeopleTracker` observes it (noise, misses, field of view) from a robot
 at a random pose. A sample is the (n, 2) array of tracked positions in the robot frame [m].
 
-Everything is deterministic per seed; this module never prints (the CLI does). The SVM is fitted by
+Everything is deterministic per seed: dataset seed ``s`` draws from ``numpy.random.default_rng(DATA.start +
+FORMATION_BLOCK + s)``, a data seed (:data:`usan_gym.seeds.DATA`, checked by
+:func:`usan_gym.seeds.check_not_evaluation`) apart from the image and drive worlds. This module never
+prints (the CLI does). The SVM is fitted by
 :mod:`usan_gym.training.formation_svm`; the laser-side localization check is
 :func:`usan_gym.experiments.perception.measure_localization`.
 """
@@ -24,9 +27,27 @@ from usan_gym.envs.builders import LayoutBuilder, o_formation, queue_at_machine
 from usan_gym.envs.people import Crowd
 from usan_gym.envs.tracking import PeopleTracker
 from usan_gym.scenario import AppearanceConfig, LaserConfig, PeopleConfig, TrackerConfig
+from usan_gym.seeds import DATA, check_not_evaluation
 
 #: Version of the sample generator; stored in trained models (bump when samples change).
-GENERATOR_VERSION: str = "1"
+#: "2": the generator is seeded from the data seed set (version 1 used the dataset seed itself).
+GENERATOR_VERSION: str = "2"
+#: Offset of the formation generators inside DATA (image splits below 5 * 10**9, drive frames from 9 * 10**9).
+FORMATION_BLOCK = 8 * 10**9
+MAX_SEED = 10**6 - 1
+
+
+def formation_seed(seed: int) -> int:
+    """The generator seed of formation dataset ``seed`` in [0, 10**6): ``DATA.start + FORMATION_BLOCK + seed``.
+
+    Raises:
+        ValueError: For a seed outside [0, 10**6).
+    """
+    if not 0 <= int(seed) <= MAX_SEED:
+        raise ValueError(f"formation data seed must be in [0, {MAX_SEED}], got {seed}")
+    value = DATA.seed(FORMATION_BLOCK + int(seed))
+    check_not_evaluation(value, "formation data")
+    return value
 
 #: Sampling ranges of the generator (people, metres, degrees).
 MEMBERS: tuple[int, int] = (3, 8)
@@ -153,15 +174,16 @@ def generate_formations(n_samples: int = 600, seed: int = 0, progress: bool = Fa
 
     Args:
         n_samples: Number of samples, >= 4.
-        seed: Seed of the one generator everything is drawn from.
+        seed: Dataset seed in [0, 10**6); the one generator everything is drawn from is seeded with
+            :func:`formation_seed`.
         progress: Show a tqdm bar.
 
     Raises:
-        ValueError: ``n_samples < 4``.
+        ValueError: ``n_samples < 4`` or a seed out of range.
     """
     if n_samples < 4:
         raise ValueError(f"n_samples must be at least 4, got {n_samples}")
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(formation_seed(seed))
     kinds = np.array(["o_formation"] * (n_samples // 2) + ["queue"] * (n_samples - n_samples // 2))
     kinds = kinds[rng.permutation(n_samples)]
     tracker = PeopleTracker(TrackerConfig(), laser_fov_deg=LaserConfig().fov)
