@@ -25,6 +25,7 @@ from usan_gym.datasets.image_shift import (
     ARTWORK_STYLES,
     MACHINE_LIVERIES,
     SHIFTED_LAYOUTS,
+    TRAIN_LANDMARK_STYLES,
     camera_offsets,
     restyle_landmarks,
 )
@@ -155,6 +156,8 @@ def test_split_seed_ranges_are_disjoint_data_seeds() -> None:
     (dict(split="train", per_class=2, size=4), "size must be >= 8"),
     (dict(split="train", per_class=2, poses_per_reset=0), "poses_per_reset >= 1"),
     (dict(split="train", per_class=0), "per_class must be at least 1"),
+    (dict(split="val", per_class=2, landmark_restyle=0.5), "only for the train split"),
+    (dict(split="train", per_class=2, landmark_restyle=1.5), "landmark_restyle must be in"),
 ])
 def test_bad_dataset_configs_are_refused(kwargs: dict, match: str) -> None:
     with pytest.raises(ValueError, match=match):
@@ -221,6 +224,18 @@ def test_the_new_shift_repaints_the_landmarks() -> None:
     assert not np.array_equal(before, after)
     np.testing.assert_array_equal(seg_before, seg_after)
     assert not set(ARTWORK_STYLES + MACHINE_LIVERIES) & set(OBJECT_STYLES)
+    # Training's landmark randomization uses only styles training already shows, never the shifted ones.
+    train_styles = {s for styles in TRAIN_LANDMARK_STYLES.values() for s in styles}
+    assert train_styles <= set(AppearanceConfig().texture_styles)
+    assert not train_styles & (set(ARTWORK_STYLES + MACHINE_LIVERIES) | set(SHIFTED_APPEARANCE["texture_styles"]))
+
+
+def test_landmark_restyle_repaints_training_worlds_only_when_asked(tiny: ImageDataset) -> None:
+    plain = generate_images(ImageDatasetConfig("train", 6, size=16, seed=3, poses_per_reset=2, landmark_restyle=0.0))
+    assert _digest(plain) == _digest(tiny) and tiny.manifest["landmark_restyle"] == 0.0
+    restyled = generate_images(ImageDatasetConfig("train", 6, size=16, seed=3, poses_per_reset=2,
+                                                  landmark_restyle=1.0))
+    assert restyled.manifest["landmark_restyle"] == 1.0 and not np.array_equal(restyled.images, tiny.images)
 
 
 def test_save_load_round_trip_and_corrupt_files(tiny: ImageDataset, tmp_path: Path) -> None:

@@ -57,6 +57,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     images.add_argument("--split", choices=SPLITS, required=True)
     images.add_argument("--seed", type=int, default=0, help="dataset seed in [0, 999]")
     images.add_argument("--poses-per-reset", type=int, default=4, help="images per class and world")
+    images.add_argument("--landmark-restyle", type=float, default=0.0,
+                        help="train split: share of worlds whose artworks / machines get training wall styles")
     images.add_argument("--out", required=True, help="output folder")
     images.set_defaults(func=cmd_dataset_images)
 
@@ -124,7 +126,7 @@ def cmd_dataset_images(args: argparse.Namespace) -> int:
     """Render and save an image dataset."""
     t0 = time.perf_counter()
     config = ImageDatasetConfig(args.split, args.per_class, size=args.size, seed=args.seed,
-                                poses_per_reset=args.poses_per_reset)
+                                poses_per_reset=args.poses_per_reset, landmark_restyle=args.landmark_restyle)
     ds = generate_images(config, progress=True)
     out = save_dataset(ds, args.out)
     counts = ", ".join(f"{c} {n}" for c, n in ds.manifest["counts"].items())

@@ -29,6 +29,8 @@ import numpy as np
 import pybullet as p
 from PIL import Image
 
+from usan_gym.envs.textures import generate_texture
+
 #: Appearance families of the ``shifted_v1`` and ``shifted`` splits, disjoint from the scenario defaults.
 SHIFTED_V1_APPEARANCE: dict[str, Any] = {
     "texture_styles": ["marble", "tartan", "dots"],
@@ -105,26 +107,44 @@ def wrap(rng: np.random.Generator, size: int = TEXTURE_SIZE) -> np.ndarray:
 
 
 _PAINTERS = {"mosaic": mosaic, "portrait": portrait, "wrap": wrap}
+#: Landmark styles of the ``shifted`` split: box kind -> styles.
+SHIFTED_LANDMARK_STYLES: dict[str, tuple[str, ...]] = {"artwork": ARTWORK_STYLES, "vending_machine": MACHINE_LIVERIES}
+#: Landmark randomization of training data (``ImageDatasetConfig.landmark_restyle``): the wall / floor styles
+#: every training split already shows, never the shifted split's, so a landmark is learned by its shape.
+TRAIN_LANDMARK_STYLES: dict[str, tuple[str, ...]] = {
+    "artwork": ("stripes", "checker", "noise", "blobs", "gradient"),
+    "vending_machine": ("stripes", "checker", "noise", "blobs", "gradient"),
+}
 
 
-def restyle_landmarks(env: Any, rng: np.random.Generator, folder: Path | None = None) -> int:
-    """Repaint every artwork and vending machine of a reset env with an unseen style; returns how many.
+def _paint(style: str, rng: np.random.Generator) -> np.ndarray:
+    """A (64, 64, 3) uint8 texture of one of this module's styles or of the env's (:mod:`usan_gym.envs.textures`)."""
+    if style in _PAINTERS:
+        return (np.clip(_PAINTERS[style](rng), 0, 1) * 255).astype(np.uint8)
+    return generate_texture(style, rng, TEXTURE_SIZE)
 
-    Each artwork gets one of :data:`ARTWORK_STYLES`, each machine one of :data:`MACHINE_LIVERIES`, as a
-    fresh texture drawn from ``rng`` (PNG files in ``folder``, a temporary folder by default). Only the
-    picture changes: geometry, segmentation and labels are those of the built world.
+
+def restyle_landmarks(env: Any, rng: np.random.Generator, folder: Path | None = None,
+                      styles: dict[str, tuple[str, ...]] | None = None) -> int:
+    """Repaint every artwork and vending machine of a reset env; returns how many.
+
+    Each artwork / machine gets a style drawn from ``styles`` (box kind -> styles; default
+    :data:`SHIFTED_LANDMARK_STYLES`, the unseen ones), as a fresh texture drawn from ``rng`` (PNG files in
+    ``folder``, a temporary folder by default). Only the picture changes: geometry, segmentation and
+    labels are those of the built world.
     """
     world, layout = env.world, env.layout
+    table = SHIFTED_LANDMARK_STYLES if styles is None else styles
     out = Path(folder or tempfile.mkdtemp(prefix="usan_gym_shift_"))
     out.mkdir(parents=True, exist_ok=True)
     done = 0
     for i, (body, box) in enumerate(zip(world.box_body_ids, layout.boxes, strict=True)):
-        styles = {"artwork": ARTWORK_STYLES, "vending_machine": MACHINE_LIVERIES}.get(box.kind)
-        if styles is None:
+        kind_styles = table.get(box.kind)
+        if not kind_styles:
             continue
-        style = styles[int(rng.integers(len(styles)))]
+        style = kind_styles[int(rng.integers(len(kind_styles)))]
         path = out / f"shift_{i}.png"
-        Image.fromarray((np.clip(_PAINTERS[style](rng), 0, 1) * 255).astype(np.uint8)).save(path)
+        Image.fromarray(_paint(style, rng)).save(path)
         tex = p.loadTexture(str(path), physicsClientId=world.client)
         p.changeVisualShape(int(body), -1, textureUniqueId=tex, rgbaColor=[1.0, 1.0, 1.0, 1.0],
                             physicsClientId=world.client)

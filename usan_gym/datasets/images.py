@@ -49,7 +49,7 @@ from usan_gym.datasets.image_render import (
     scenario_overrides,
     shows_class,
 )
-from usan_gym.datasets.image_shift import SHIFTED_CAMERA, SHIFTED_LAYOUTS, restyle_landmarks
+from usan_gym.datasets.image_shift import SHIFTED_CAMERA, SHIFTED_LAYOUTS, TRAIN_LANDMARK_STYLES, restyle_landmarks
 from usan_gym.datasets.image_store import ARRAYS, CLASS_NAMES, FORMAT, ImageDataset
 from usan_gym.envs.social_nav_env import SocialNavEnv
 from usan_gym.seeds import DATA, check_not_evaluation
@@ -89,9 +89,12 @@ class ImageDatasetConfig:
         size: Square image side [px] (>= 8).
         seed: Dataset seed in [0, 999]; with ``split`` it fixes every reset seed.
         poses_per_reset: Most images of one class taken from one reset (world) of a scenario (>= 1).
+        landmark_restyle: Share of a training split's worlds whose artworks and machines are repainted with
+            the training wall / floor styles (:data:`usan_gym.datasets.image_shift.TRAIN_LANDMARK_STYLES`,
+            never the shifted split's), so that a landmark is learned by its shape; 0 for the other splits.
 
     Raises:
-        ValueError: For a bad split, seed, size or count.
+        ValueError: For a bad split, seed, size, count or share.
     """
 
     split: str
@@ -99,9 +102,13 @@ class ImageDatasetConfig:
     size: int = 64
     seed: int = 0
     poses_per_reset: int = 4
+    landmark_restyle: float = 0.0
 
     def __post_init__(self) -> None:
         _check_split_seed(self.split, self.seed)
+        if not 0.0 <= self.landmark_restyle <= 1.0 or (self.landmark_restyle > 0 and self.split != "train"):
+            raise ValueError(f"landmark_restyle must be in [0, 1] and only for the train split, got "
+                             f"{self.landmark_restyle} for {self.split!r}")
         if self.size < 8 or self.poses_per_reset < 1:
             raise ValueError(f"size must be >= 8 and poses_per_reset >= 1, got {self.size}, {self.poses_per_reset}")
         _check_per_class(self.per_class)
@@ -192,16 +199,21 @@ class _World:
     shifted: bool = False
 
     @classmethod
-    def reset(cls, env: Any, scenario: str, source: int, seed: int, shifted: bool = False) -> _World:
+    def reset(cls, env: Any, scenario: str, source: int, seed: int, shifted: bool = False,
+              landmark_restyle: float = 0.0) -> _World:
         """Reset ``env`` with ``seed``; the pose generator is seeded from (seed, GENERATOR_VERSION).
 
         ``shifted``: repaint the landmarks in unseen styles (:func:`restyle_landmarks`, from the same
-        generator) and draw the camera outside the training jitter.
+        generator) and draw the camera outside the training jitter; ``landmark_restyle``: the share of
+        worlds whose landmarks are repainted in training styles (the draw is skipped at 0, so datasets
+        without it keep their bytes).
         """
         env.reset(seed=seed)
         rng = np.random.default_rng((seed, GENERATOR_VERSION))
         if shifted:
             restyle_landmarks(env, rng)
+        elif landmark_restyle > 0 and rng.random() < landmark_restyle:
+            restyle_landmarks(env, rng, styles=TRAIN_LANDMARK_STYLES)
         people = env.crowd.positions[np.asarray(env.crowd.active, dtype=bool)]
         return cls(env, scenario, source, seed, rng, people, content_table(env.layout, env.world), shifted)
 
@@ -244,7 +256,7 @@ def _collect_source(config: ImageDatasetConfig, scenario: str, quota: dict[str, 
             if k >= MAX_RESETS_PER_IMAGE * max(1, sum(quota.values())):
                 raise ValueError(f"scenario {scenario!r} yields too few poses for {remaining}")
             world = _World.reset(env, scenario, source, reset_seed(config.split, config.seed, source, k),
-                                 shifted=config.split == "shifted")
+                                 shifted=config.split == "shifted", landmark_restyle=config.landmark_restyle)
             collected.seeds_used.append(world.reset_seed)
             _collect_world(world, quota, remaining, config.poses_per_reset, collected)
     finally:
@@ -309,6 +321,7 @@ def _manifest(config: ImageDatasetConfig, labels: np.ndarray, quotas: dict[str, 
         "source_counts": {scenario: dict(quota) for scenario, quota in quotas.items()},
         "seeds": {"min": int(min(seeds)), "max": int(max(seeds)), "resets": len(seeds)},
         "poses_per_reset": int(config.poses_per_reset),
+        "landmark_restyle": float(config.landmark_restyle),
         "views": collected.views,
         "appearance": dict(SHIFTED_APPEARANCE) if config.split in SHIFTED_SPLITS else {},
         "shift": _shift_manifest(config.split),
