@@ -123,14 +123,26 @@ def _scores(pred: np.ndarray, filtered: np.ndarray, truth: np.ndarray, starts: n
 
 
 def cnn_filter_ms(classifier: ContextClassifier, image: np.ndarray, runs: int = 50) -> float:
-    """Median wall time [ms] of one :meth:`ContextClassifier.predict` (CNN + filter) on one frame."""
-    classifier.predict(image)  # warm-up (first call allocates)
-    times = []
-    for _ in range(runs):
-        t0 = time.perf_counter()
-        classifier.predict(image)
-        times.append(time.perf_counter() - t0)
-    classifier.reset()
+    """Median wall time [ms] of one :meth:`ContextClassifier.predict` (CNN + filter) on one frame, one CPU thread.
+
+    The agent's whole per-frame cost: the image to a tensor, the CNN at batch 1, the filter's update.
+    """
+    # lazy: torch takes about a second to import; only timing the network needs it
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        for _ in range(5):  # warm-up (the first calls allocate)
+            classifier.predict(image)
+        times = []
+        for _ in range(runs):
+            t0 = time.perf_counter()
+            classifier.predict(image)
+            times.append(time.perf_counter() - t0)
+    finally:
+        torch.set_num_threads(threads)
+        classifier.reset()
     return 1000.0 * float(np.median(times))
 
 
