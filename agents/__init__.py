@@ -10,6 +10,8 @@ from typing import Any
 
 _EXPORTS: dict[str, str] = {
     "RandomAgent": "usan_gym.agents.random_agent",
+    "StandStillAgent": "usan_gym.agents.reference",
+    "GoalSeekingAgent": "usan_gym.agents.reference",
     "FormationClassifier": "usan_gym.agents.formation",
     "group_people": "usan_gym.agents.formation",
     "circularity": "usan_gym.agents.formation",

@@ -63,13 +63,21 @@ class JoinGoal:
         """Forget the held goal (a new episode)."""
         self.goals.reset()
 
-    def __call__(self, observation: Mapping[str, np.ndarray], odom: np.ndarray) -> np.ndarray:
-        """The join point (2,) [m] in the robot frame when a group / queue is at the goal, else the goal."""
-        goal = goal_point(observation["goal"])
+    def pose(self, observation: Mapping[str, np.ndarray], odom: np.ndarray) -> np.ndarray | None:
+        """The join pose (3,) x [m], y [m], yaw [rad] in the robot frame, or None: no group / queue at the goal.
+
+        Args:
+            observation: This step's observation.
+            odom: The odometry pose (3,) x [m], y [m], yaw [rad] (the held goal lives in its frame).
+        """
         people, _ = tracked_people(observation)
         group, members, _ = perceived_group(people, self.thresholds, self.formation)
-        social = self.goals.update(group, members, goal, odom).pose
-        return goal if social is None else np.asarray(social[:2], dtype=np.float64)
+        return self.goals.update(group, members, goal_point(observation["goal"]), odom).pose
+
+    def __call__(self, observation: Mapping[str, np.ndarray], odom: np.ndarray) -> np.ndarray:
+        """The join point (2,) [m] in the robot frame when a group / queue is at the goal, else the goal."""
+        social = self.pose(observation, odom)
+        return goal_point(observation["goal"]) if social is None else np.asarray(social[:2], dtype=np.float64)
 
 
 class DwaAgent(BaseAgent):

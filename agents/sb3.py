@@ -33,6 +33,7 @@ from stable_baselines3.sac.policies import MultiInputPolicy as SacMultiInputPoli
 from torch import nn
 
 from usan_gym.agent import BaseAgent
+from usan_gym.agents.social_goal_feature import SOCIAL_GOAL_KEY, SocialGoalFeature
 
 #: Format version of the shipped policy JSON.
 FORMAT_VERSION = 1
@@ -100,6 +101,8 @@ class UsanFeaturesExtractor(BaseFeaturesExtractor):
       [one-hot(class, 3), box, score] then :func:`masked_pool`.
     * ``goal`` [distance m, bearing rad] -> [d / 10, tanh(d), sin(bearing), cos(bearing)].
     * ``velocity`` [v m/s, omega rad/s] as is.
+    * ``social_goal`` [distance m, bearing rad, yaw rad, valid] (:mod:`usan_gym.agents.social_goal_feature`)
+      -> [d / 10, tanh(d), sin(bearing), cos(bearing), sin(yaw), cos(yaw), valid].
 
     The concatenation goes through linear + ReLU to ``features_dim``.
 
@@ -118,7 +121,8 @@ class UsanFeaturesExtractor(BaseFeaturesExtractor):
         for key, partner in (("people", "people_mask"), ("detections", "detections_mask")):
             if (key in keys) != (partner in keys):
                 raise ValueError(f"observation space has {key!r} xor {partner!r}; both or neither are needed")
-        self.keys = tuple(k for k in ("image", "scan", "people", "detections", "goal", "velocity") if k in keys)
+        self.keys = tuple(k for k in ("image", "scan", "people", "detections", "goal", "velocity", "social_goal")
+                          if k in keys)
         if not self.keys:
             raise ValueError(f"no usable observation key in {sorted(keys)}")
         size = 0
@@ -152,6 +156,8 @@ class UsanFeaturesExtractor(BaseFeaturesExtractor):
             size += 4
         if "velocity" in keys:
             size += 2
+        if "social_goal" in keys:
+            size += 7
         self.head = nn.Sequential(nn.Linear(size, features_dim), nn.ReLU())
 
     def forward(self, observations: dict[str, th.Tensor]) -> th.Tensor:
@@ -180,6 +186,11 @@ class UsanFeaturesExtractor(BaseFeaturesExtractor):
             parts.append(th.cat([dist / 10.0, th.tanh(dist), th.sin(bearing), th.cos(bearing)], dim=1))
         if "velocity" in self.keys:
             parts.append(observations["velocity"].float())
+        if "social_goal" in self.keys:
+            g = observations["social_goal"].float()
+            dist, bearing, yaw = g[:, 0:1], g[:, 1:2], g[:, 2:3]
+            parts.append(th.cat([dist / 10.0, th.tanh(dist), th.sin(bearing), th.cos(bearing), th.sin(yaw),
+                                 th.cos(yaw), g[:, 3:4]], dim=1))
         return self.head(th.cat(parts, dim=1))
 
 
@@ -365,6 +376,20 @@ def model_name(algo: str, env_id: str) -> str:
 MIXED_ENV_ID = "usan/MixedContext-v0"
 
 
+def subsample_scan(scan: np.ndarray, beams: int) -> np.ndarray:
+    """A scan (..., N) read as the same-FOV laser of ``beams`` beams, when every k-th beam is one of them.
+
+    A policy trained on a coarser laser (e.g. 91 beams over 270 deg: every 3rd of the default 271; the RL
+    runs use it because the ray cast is most of an env step) acts on the env's full scan this way: the
+    beams it reads are exactly those of its training laser. Other shapes are returned unchanged (and
+    refused by the shape check).
+    """
+    n = scan.shape[-1]
+    if n == beams or beams < 2 or (n - 1) % (beams - 1):
+        return scan
+    return scan[..., :: (n - 1) // (beams - 1)]
+
+
 class Sb3Agent(BaseAgent):
     """A trained SB3 policy acting on usan-gym observations (SB3 ``predict`` signature).
 
@@ -373,21 +398,24 @@ class Sb3Agent(BaseAgent):
         record: The JSON record it came with.
         obs_stats: VecNormalize observation statistics {key: (mean, var)}, clip and epsilon, or None.
         seed: Seed of the generator for stochastic predictions.
+        dt: Control period [s]: the odometry of the ``social_goal`` feature, when the policy observes it.
     """
 
     def __init__(self, policy: Any, record: Mapping[str, Any], obs_stats: dict[str, Any] | None = None,
-                 seed: int | None = None) -> None:
+                 seed: int | None = None, dt: float = 0.1) -> None:
         self.policy = policy.eval()
         self.record = dict(record)
         self.algo = str(record["algo"])
         self.observe = tuple(policy.observation_space.spaces)
         self.obs_stats = obs_stats
         self.rng = np.random.default_rng(seed)
+        # The policy was trained with SocialGoalObservation: compute the same feature from the observations.
+        self.social_goal = SocialGoalFeature(dt) if SOCIAL_GOAL_KEY in self.observe else None
 
     # --------------------------------------------------------------------------- loading
     @classmethod
-    def load(cls, path: str | Path, seed: int | None = None) -> Sb3Agent:
-        """Load a policy from its JSON file (the weights file and NPZ beside it).
+    def load(cls, path: str | Path, seed: int | None = None, dt: float = 0.1) -> Sb3Agent:
+        """Load a policy from its JSON file (the weights file and NPZ beside it); ``dt`` as the class's.
 
         Raises:
             ValueError: A corrupt, incomplete or mismatched JSON / weights / NPZ file.
@@ -417,7 +445,7 @@ class Sb3Agent(BaseAgent):
             arrays = load_vecnormalize_npz(path.parent / str(norm["file"]))
             stats = {"clip": float(arrays["clip_obs"]), "epsilon": float(arrays["epsilon"]),
                      "keys": {str(k): (arrays[f"obs_{k}_mean"], arrays[f"obs_{k}_var"]) for k in arrays["obs_keys"]}}
-        return cls(policy, record, stats, seed)
+        return cls(policy, record, stats, seed, dt)
 
     @classmethod
     def shipped(cls) -> dict[str, list[str]]:
@@ -434,24 +462,33 @@ class Sb3Agent(BaseAgent):
         return out
 
     @classmethod
-    def pretrained(cls, algo: str = "ppo", env_id: str = MIXED_ENV_ID, seed: int | None = None) -> Sb3Agent:
-        """The shipped ``algo`` policy for ``env_id``.
+    def pretrained(cls, algo: str = "ppo", env_id: str = MIXED_ENV_ID, seed: int | None = None,
+                   name: str | None = None, dt: float = 0.1) -> Sb3Agent:
+        """The shipped ``algo`` policy for ``env_id``, or the shipped policy called ``name``.
 
-        The one trained on that env if shipped, else the mixed-context one, else the first shipped
-        policy of ``algo`` (by env id).
+        Without ``name``: the one trained on that env if shipped, else the mixed-context one, else the
+        first shipped policy of ``algo`` (by env id).
 
         Raises:
             ValueError: Unknown algo or no shipped policy of that algo.
+            FileNotFoundError: No shipped policy ``name``.
         """
+        if name is not None:
+            return cls.load(models_dir() / f"{name}.json", seed=seed, dt=dt)
         if algo not in ALGOS:
             raise ValueError(f"unknown algo {algo!r}; available: {list(ALGOS)}")
         trained = cls.shipped()[algo]
         if not trained:
             raise ValueError(f"no shipped {algo} policy in {models_dir()}")
         chosen = env_id if env_id in trained else MIXED_ENV_ID if MIXED_ENV_ID in trained else trained[0]
-        return cls.load(models_dir() / f"{model_name(algo, chosen)}.json", seed=seed)
+        return cls.load(models_dir() / f"{model_name(algo, chosen)}.json", seed=seed, dt=dt)
 
     # --------------------------------------------------------------------------- acting
+    def reset(self) -> None:
+        """A new episode: the social-goal feature forgets its odometry and held goal."""
+        if self.social_goal is not None:
+            self.social_goal.reset()
+
     def seed(self, seed: int) -> None:
         """Reseed the generator of stochastic predictions."""
         self.rng = np.random.default_rng(seed)
@@ -467,6 +504,8 @@ class Sb3Agent(BaseAgent):
         for key in self.observe:
             value = np.asarray(observation[key])
             space = self.policy.observation_space[key]
+            if key == "scan":
+                value = subsample_scan(value, space.shape[0])
             ok = value.shape == space.shape or value.shape[1:] == space.shape or (
                 key == "image" and sorted(value.shape[-3:]) == sorted(space.shape))
             if not ok:
@@ -486,6 +525,8 @@ class Sb3Agent(BaseAgent):
 
         Stochastic predictions draw a torch seed from the agent's generator and sample under it.
         """
+        if self.social_goal is not None and SOCIAL_GOAL_KEY not in observation and isinstance(observation, Mapping):
+            observation = {**observation, SOCIAL_GOAL_KEY: self.social_goal(observation)}
         obs = self._prepare(observation)
         if deterministic:
             action, _ = self.policy.predict(obs, state, episode_start, deterministic=True)

@@ -4,8 +4,10 @@ A training env for the RL baselines (docs/architecture.md, "Baselines": trained 
 env): it holds one :class:`~usan_gym.envs.social_nav_env.SocialNavEnv` per scenario and, at every
 reset, draws one of them uniformly from its own ``np_random`` (seeded by ``reset(seed=...)``); the
 drawn env is reset with a seed drawn from the same generator, so the same seed gives the same scenario
-and the same episode. ``step``, ``render`` and ``close`` go to the drawn env; ``info["scenario"]``
-names it. Every inner env must have the same observation and action spaces (checked at construction).
+and the same episode. The inner seeds are drawn from :data:`usan_gym.seeds.DATA` (the mixed env is the
+RL training env: its worlds are never development or evaluation worlds). ``step``, ``render`` and
+``close`` go to the drawn env; ``info["scenario"]`` names it. Every inner env must have the same
+observation and action spaces (checked at construction).
 
 Attributes of the drawn env that this class does not define (``limits``, ``state``, ``layout``,
 ``world``, ``robot_camera``, ...) are read from it, so code written for ``SocialNavEnv.unwrapped`` works.
@@ -19,13 +21,13 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from usan_gym.seeds import DATA
+
 from .social_nav_env import SocialNavEnv
 
 #: The scenarios of the mixed env, in the order of the draw (index = ``integers(len(...))``).
 MIXED_SCENARIOS: tuple[str, ...] = ("hallway", "art_gallery", "vending_machine", "join_group", "join_queue", "other")
 
-#: Upper bound (exclusive) of the seeds drawn for the inner envs.
-_SEED_BOUND = 2**31 - 1
 
 
 class MixedContextEnv(gym.Env):
@@ -89,12 +91,12 @@ class MixedContextEnv(gym.Env):
         return self.scenarios[self._active]
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict, dict]:
-        """Draw a scenario k ~ U{0..n-1} and an inner seed ~ U{0..2^31-2} from ``np_random``; reset it."""
+        """Draw a scenario k ~ U{0..n-1} and an inner seed ~ U(data seed set) from ``np_random``; reset it."""
         super().reset(seed=seed)
         if self._closed:
             raise RuntimeError("this environment is closed")
         self._active = int(self.np_random.integers(len(self._envs)))
-        inner_seed = int(self.np_random.integers(_SEED_BOUND))
+        inner_seed = int(self.np_random.integers(DATA.start, DATA.stop))
         obs, info = self.active.reset(seed=inner_seed, options=options)
         self._started = True
         return obs, self._tag(info)

@@ -317,7 +317,19 @@ class AppearanceConfig(ScenarioModel):
 
 
 class RewardConfig(ScenarioModel):
-    """Weights of the reward terms (each term is reported in ``info["rewards"]``)."""
+    """Weights of the reward terms (each term is reported in ``info["rewards"]``).
+
+    The weights are audited (``usan-gym reward-audit``, :mod:`usan_gym.experiments.reward_audit`, the
+    README's reward table) so that the return ranks behaviours in the right order in every env:
+    a social success (USAN) above driving straight at the goal, which is above standing still where
+    the straight drive reaches the goal; hitting a person ranks below standing still. Two rules keep
+    that order: standing still must cost something (``time`` x the time limit is a clear loss: with
+    -0.05 /s a 30 s wait cost only 1.5, less than one metre of progress, and waiting was the safe
+    optimum of early RL policies), and waiting out the whole episode must cost less than a collision
+    (``|time| x max_episode_steps x dt < |collision|``: no incentive to end an episode by crashing).
+    With the 30 s limit of the single-context envs, -0.2 /s costs 6 (a collision 10);
+    MultiContext's 150 s tour sets -0.05 /s for the same reason.
+    """
 
     progress: float = 1.0
     """Per metre of progress towards the current goal."""
@@ -337,8 +349,8 @@ class RewardConfig(ScenarioModel):
     """Once per crossing of a queue line (negative)."""
     left_side: float = -0.2
     """Per second left of the hallway centre line while passing (negative)."""
-    time: float = -0.05
-    """Per second (negative)."""
+    time: float = -0.2
+    """Per second (negative; see the class docstring for how it is bounded)."""
     waypoint: float = 2.0
     """On reaching an intermediate tour waypoint."""
 

@@ -33,5 +33,16 @@ default:
 usan/Hallway-v0:
   n_timesteps: 120000     # the shipped ppo_hallway run (about 13 min on 2 busy cores)
 usan/MixedContext-v0:
-  n_timesteps: 150000     # the shipped ppo_mixed_context run (about 17 min)
+  # The shipped ppo_mixed_context run: 2M env steps, 4 subprocess envs, rl-zoo-style rollouts of 2048
+  # steps, 10 epochs of minibatch 256; checkpoints every 100k steps (--resume continues a stopped run).
+  n_timesteps: 2000000
+  n_envs: 4
+  scenario_overrides:     # a 91-beam laser over the same 270 deg (every 3rd beam of the default 271): the ray
+    sensors: {laser: {beams: 91}}   # cast is most of an env step; the agent subsamples the full scan alike
+  n_steps: 512            # per env: 2048 steps per rollout with 4 envs
+  batch_size: 256
+  n_epochs: 10
+  eval_freq: 100000
+  eval_episodes: 10
+  checkpoint_freq: 100000
   final_eval_episodes: 60

@@ -27,4 +27,24 @@ default:
     activation_fn: relu
     features_extractor_kwargs: {features_dim: 128, row_dim: 32}
 usan/Hallway-v0:
-  n_timesteps: 40000
+  # The shipped sac_hallway run: 300k env steps, one env, one gradient step per env step (rl-zoo-style
+  # continuous-control settings: [256, 256], batch 256, 10k random warm-up steps, tau 0.02).
+  n_timesteps: 300000
+  n_envs: 1
+  scenario_overrides:     # a 91-beam laser (every 3rd beam of the default 271), as the PPO mixed run
+    sensors: {laser: {beams: 91}}
+  train_freq: 1
+  gradient_steps: 1
+  buffer_size: 300000
+  learning_starts: 10000
+  batch_size: 256
+  learning_rate: 0.00073
+  tau: 0.02
+  eval_freq: 25000
+  eval_episodes: 10
+  checkpoint_freq: 50000
+  final_eval_episodes: 30
+  policy_kwargs:
+    net_arch: [256, 256]
+    activation_fn: relu
+    features_extractor_kwargs: {features_dim: 128, row_dim: 32}

@@ -14,3 +14,5 @@ people:
   queue_service_time: [20.0, 30.0]
 task:
   max_episode_steps: 1500
+rewards:
+  time: -0.05   # a 150 s tour: waiting it out (7.5) must cost less than a collision (10); see RewardConfig

@@ -23,6 +23,7 @@ from usan_gym.agents.sb3 import (
     models_dir,
     space_from_json,
     space_to_json,
+    subsample_scan,
 )
 from usan_gym.training.evaluation import evaluate_policy_file
 from usan_gym.training.sb3 import TrainConfig, train
@@ -318,3 +319,31 @@ def test_sb3_module_imports_without_the_simulator() -> None:
             "print(any(k.startswith('usan_gym.envs') for k in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False"]
+
+
+def test_subsample_scan_reads_the_beams_of_a_coarser_laser() -> None:
+    scan = np.arange(271, dtype=np.float32)
+    np.testing.assert_array_equal(subsample_scan(scan, 91), scan[::3])
+    assert subsample_scan(scan[None], 91).shape == (1, 91)
+    assert subsample_scan(scan, 271) is scan and subsample_scan(scan, 100) is scan  # not every k-th: unchanged
+
+
+def test_a_social_goal_policy_trained_on_a_coarse_laser_acts_in_the_default_env(tmp_path: Path) -> None:
+    config = tmp_path / "ppo.yaml"
+    config.write_text("default:\n  n_timesteps: 128\n  n_envs: 1\n  social_goal: true\n  final_eval_episodes: 1\n"
+                      "  env_kwargs: {scenarios: [join_group, join_queue]}\n"
+                      "  scenario_overrides: {sensors: {laser: {beams: 91}}}\n" + TINY["ppo"])
+    result = train(TrainConfig("ppo", "usan/MixedContext-v0", config=config, out=tmp_path / "run", no_image=True,
+                               progress_bar=False, vec_env="dummy", name="ppo_social_goal"))
+    assert "social_goal" in result.record["observe"] and result.record["evaluation"]["episodes"] == 1
+    agent = Sb3Agent.load(tmp_path / "run" / "ppo_social_goal.json")
+    env = make_env("usan/JoinGroup-v0", NO_IMAGE, None, monitor=False)  # 271 beams, no social_goal key
+    try:
+        obs, _ = env.reset(seed=2)
+        agent.reset()
+        for _ in range(3):
+            action, _ = agent.predict(obs, deterministic=True)
+            assert action.shape == (2,) and np.all(np.abs(action) <= 1)
+            obs, *_ = env.step(action)
+    finally:
+        env.close()

@@ -6,8 +6,11 @@ import argparse
 import json
 from pathlib import Path
 
+from tqdm import tqdm
+
 from usan_gym.cli.common import agent_names, context_env_ids
 from usan_gym.experiments.evaluate import evaluate, format_table
+from usan_gym.experiments.reward_audit import markdown_table, reward_audit, write_audit
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
@@ -26,6 +29,24 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reward_audit(args: argparse.Namespace) -> int:
+    """Stand still vs drive straight at the goal vs USAN: mean returns under the scenario's reward weights."""
+    ids = context_env_ids(args.envs)
+    progress = None if args.json else (lambda it: tqdm(it, total=len(ids) * 3 * args.episodes, desc="episodes",
+                                                        unit="ep"))
+    audit = reward_audit(ids, args.episodes, args.seed, workers=args.workers, progress=progress)
+    files = write_audit(audit, Path(args.out)) if args.out else []
+    if args.json:
+        print(json.dumps(audit, indent=2))
+        return 0
+    print(markdown_table(audit))
+    print("the ranking (usan above both; stand_still below a goal_seeker that arrives, above one that crashes) "
+          + ("holds in every env" if audit["order_ok"] else "FAILS in the rows marked NO"))
+    for path in files:
+        print(f"wrote {path}")
+    return 0
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``usan-gym evaluate``."""
     ev = subparsers.add_parser("evaluate", help="USAN vs baselines on every context: tables, CSV, JSON, plots")
@@ -38,4 +59,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ev.add_argument("--backend", choices=["local", "ray"], default="local")
     ev.add_argument("--json", action="store_true", help="print summary.json instead of the table")
     ev.set_defaults(func=cmd_evaluate)
+
+    ra = subparsers.add_parser("reward-audit", help="returns of standing still, driving at the goal and USAN per env")
+    ra.add_argument("--envs", default="all", help="env ids, comma separated, or 'all' (the seven context envs)")
+    ra.add_argument("--episodes", type=int, default=5, help="episodes per env and agent")
+    ra.add_argument("--seed", type=int, default=0, help="first episode seed (development seeds)")
+    ra.add_argument("--out", default="runs/reward_audit", help="output folder ('' for none)")
+    ra.add_argument("--workers", type=int, default=2, help="worker processes")
+    ra.add_argument("--json", action="store_true", help="print the audit as JSON")
+    ra.set_defaults(func=cmd_reward_audit)
 

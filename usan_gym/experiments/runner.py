@@ -109,8 +109,14 @@ AGENT_FACTORIES: dict[str, Callable[[gym.Env, int], Agent]] = {
     "social_dwa": lambda env, seed: agents.RosDwaAgent(env.unwrapped.limits, _sensors(env), agents.JoinGoal(),
                                                        agents.SOCIAL_LAYERS),
     "ppo": _sb3("ppo"),
+    # PPO that observes USAN's perceived social goal (usan_gym.agents.social_goal_feature).
+    "ppo_social_goal": lambda env, seed: agents.Sb3Agent.pretrained("ppo", seed=seed, name="ppo_social_goal",
+                                                                    dt=_sensors(env).dt),
     "sac": _sb3("sac"),
     "random": _random,
+    # Reference policies of the reward audit (usan_gym.experiments.reward_audit).
+    "stand_still": lambda env, seed: agents.StandStillAgent(env.unwrapped.limits),
+    "goal_seeker": lambda env, seed: agents.GoalSeekingAgent(env.unwrapped.limits),
 }
 
 #: What ``usan-gym evaluate`` runs by default.

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from usan_gym.agents.sb3 import Sb3Agent
+from usan_gym.agents.social_goal_feature import SOCIAL_GOAL_KEY
 from usan_gym.experiments.runner import EpisodeRecord, run_episode
 from usan_gym.training.vec_env import make_env
 
@@ -36,7 +37,8 @@ def _per_scenario(records: Sequence[EpisodeRecord], scenarios: Sequence[str | No
 
 
 def evaluate_policy_file(policy_json: Path, env_id: str, episodes: int, observe: Sequence[str] | None,
-                         overrides: Mapping[str, Any] | None, seed: int = FINAL_EVAL_SEED) -> dict[str, Any]:
+                         overrides: Mapping[str, Any] | None, seed: int = FINAL_EVAL_SEED,
+                         env_kwargs: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Deterministic episodes of an exported policy (loaded back from its files) on seeds seed .. seed+n-1.
 
     Args:
@@ -46,13 +48,16 @@ def evaluate_policy_file(policy_json: Path, env_id: str, episodes: int, observe:
         observe: Observation keys of the env (those the policy was trained on).
         overrides: Scenario overrides (as in training).
         seed: First reset seed.
+        env_kwargs: More ``gym.make`` arguments (as in training). The policy computes a ``social_goal``
+            observation itself (:class:`~usan_gym.agents.sb3.Sb3Agent`), so the env is not wrapped.
 
     Returns:
         ``episodes``, ``seeds``, ``success_rate``, ``collision_rate``, ``timeout_rate``, ``mean_return``,
         ``metrics`` (means of ``info["episode_metrics"]``) and, for the mixed env, ``per_scenario`` rates.
     """
     agent = Sb3Agent.load(policy_json)
-    env = make_env(env_id, observe, overrides, monitor=False)
+    env = make_env(env_id, [k for k in observe if k != SOCIAL_GOAL_KEY] if observe is not None else None, overrides,
+                   monitor=False, env_kwargs=env_kwargs)
     records, scenarios = [], []
     try:
         for k in range(episodes):

@@ -31,6 +31,7 @@ from usan_gym.config import StrictModel, field_error, read_yaml, validate
 TRAIN_KEYS: tuple[str, ...] = (
     "policy", "n_timesteps", "n_envs", "observe", "scenario_overrides", "normalize", "norm_obs_keys",
     "norm_reward", "clip_obs", "eval_freq", "eval_episodes", "checkpoint_freq", "final_eval_episodes",
+    "env_kwargs", "social_goal",
 )
 
 #: SB3 constructor arguments set by the train command, never by the config.
@@ -169,6 +170,11 @@ class Sb3Settings(StrictModel):
     """Env steps between checkpoints (0: none)."""
     final_eval_episodes: Count = 30
     """Episodes of the final evaluation of the exported policy."""
+    env_kwargs: dict[str, Any] = pydantic.Field(default_factory=dict)
+    """More ``gym.make`` arguments (e.g. ``scenarios: [join_group, join_queue]`` of the mixed env)."""
+    social_goal: bool = False
+    """Observe USAN's perceived social goal (``usan_gym.agents.social_goal_feature``): the policy then
+    needs no ground truth to find the join point."""
 
 
 @functools.cache

@@ -34,6 +34,7 @@ from stable_baselines3.common.vec_env import VecEnv
 import usan_gym
 from usan_gym.agents.sb3 import ALGOS, export_policy, load_vecnormalize_npz, model_name, policy_kwargs_for_sb3
 from usan_gym.scenario import deep_merge
+from usan_gym.seeds import DATA, check_not_evaluation
 from usan_gym.training.callbacks import NpzCheckpointCallback, SocialMetricsCallback, StopAfterSeconds
 from usan_gym.training.evaluation import evaluate_policy_file
 from usan_gym.training.hyperparameters import Hyperparameters, algo_class, load_hyperparameters
@@ -47,8 +48,10 @@ from usan_gym.training.vec_env import (
     wrap_normalize,
 )
 
-#: Seed offset of the EvalCallback env's resets (away from the training envs' seed + i).
+#: Seed offset of the EvalCallback env's resets (development seeds: seed + this).
 EVAL_ENV_SEED_OFFSET = 10_000
+#: Where RL training envs' first resets sit in the data seed set (image datasets use the set's start).
+TRAINING_ENV_SEED_OFFSET = 5 * 10**10
 
 
 @dataclass(frozen=True)
@@ -174,6 +177,17 @@ class RunPlan:
     command: str
 
 
+def training_env_seed(seed: int) -> int:
+    """The first reset seed of the training envs of run ``seed`` (env i resets with it + i): a data seed.
+
+    Later resets draw their worlds from each env's generator, so every training world descends from
+    :data:`usan_gym.seeds.DATA`, never from a development or evaluation seed.
+    """
+    seed_value = DATA.seed(TRAINING_ENV_SEED_OFFSET + int(seed) * 1000)
+    check_not_evaluation(seed_value, "RL training envs")
+    return seed_value
+
+
 def plan_run(config: TrainConfig) -> RunPlan:
     """Load the hyperparameters and resolve the config's defaults against them."""
     hp = load_hyperparameters(config.algo, config.env_id, config.config)
@@ -186,9 +200,10 @@ def plan_run(config: TrainConfig) -> RunPlan:
 
 def build_envs(p: RunPlan) -> tuple[VecEnv, VecEnv]:
     """The training envs and the (one, in-process) env of ``EvalCallback``, wrapped alike."""
-    venv = wrap_normalize(make_vec_env(p.config.env_id, p.n_envs, p.observe, p.scenario, p.config.vec_env), p.hp,
-                          training=True)
-    eval_env = make_vec_env(p.config.env_id, 1, p.observe, p.scenario, vec_env="dummy")
+    s = p.hp.settings
+    venv = wrap_normalize(make_vec_env(p.config.env_id, p.n_envs, p.observe, p.scenario, p.config.vec_env,
+                                       s.env_kwargs, s.social_goal), p.hp, training=True)
+    eval_env = make_vec_env(p.config.env_id, 1, p.observe, p.scenario, "dummy", s.env_kwargs, s.social_goal)
     eval_env = transpose_images(wrap_normalize(eval_env, p.hp, training=False))
     eval_env.seed(p.config.seed + EVAL_ENV_SEED_OFFSET)
     return venv, eval_env
@@ -213,8 +228,11 @@ def build_model(p: RunPlan, venv: VecEnv) -> BaseAlgorithm:
     """A fresh SB3 model on ``venv``, or the checkpoint of ``resume`` (with its VecNormalize statistics)."""
     cls, tb = algo_class(p.config.algo), str(p.out / "tb")
     if p.config.resume is None:
-        return cls("MultiInputPolicy", venv, seed=p.config.seed, device="cpu", verbose=0, tensorboard_log=tb,
-                   policy_kwargs=policy_kwargs_for_sb3(p.hp.policy_kwargs), **p.hp.algo_kwargs)
+        model = cls("MultiInputPolicy", venv, seed=p.config.seed, device="cpu", verbose=0, tensorboard_log=tb,
+                    policy_kwargs=policy_kwargs_for_sb3(p.hp.policy_kwargs), **p.hp.algo_kwargs)
+        # SB3 seeded the envs with seed + i; training worlds come from the data seed set instead.
+        venv.seed(training_env_seed(p.config.seed))
+        return model
     resume = Path(p.config.resume)
     model = cls.load(str(resume), env=venv, device="cpu", tensorboard_log=tb)
     vecnormalize = model.get_vec_normalize_env()
@@ -264,7 +282,8 @@ def export_and_evaluate(p: RunPlan, model: BaseAlgorithm, record: dict[str, Any]
     saved = json.loads(files[0].read_text())
     episodes = c.final_eval_episodes if c.final_eval_episodes is not None else p.hp.settings.final_eval_episodes
     if episodes:
-        saved["evaluation"] = evaluate_policy_file(files[0], c.env_id, episodes, p.observe, p.scenario)
+        saved["evaluation"] = evaluate_policy_file(files[0], c.env_id, episodes, p.observe, p.scenario,
+                                                   env_kwargs=p.hp.settings.env_kwargs)
         files[0].write_text(json.dumps(saved, indent=2) + "\n")
     title = f"{c.algo.upper()} {c.env_id} (seed {c.seed})"
     files.append(plot_learning_curve(saved["learning_curve"], title, p.out / f"{p.name}.png"))

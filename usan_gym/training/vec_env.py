@@ -18,6 +18,7 @@ from stable_baselines3.common.preprocessing import is_image_space, is_image_spac
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize, VecTransposeImage
 
 import usan_gym  # noqa: F401 - registers the ids in a fresh subprocess
+from usan_gym.agents.social_goal_feature import SocialGoalObservation
 from usan_gym.training.hyperparameters import Hyperparameters
 
 #: ``--vec-env`` choices: all envs in subprocesses, or all in this process.
@@ -25,7 +26,8 @@ VEC_ENVS: tuple[str, ...] = ("subproc", "dummy")
 
 
 def make_env(env_id: str, observe: Sequence[str] | None = None,
-             scenario_overrides: Mapping[str, Any] | None = None, monitor: bool = True) -> gym.Env:
+             scenario_overrides: Mapping[str, Any] | None = None, monitor: bool = True,
+             env_kwargs: Mapping[str, Any] | None = None, social_goal: bool = False) -> gym.Env:
     """One training env: ``gym.make`` with the observation keys and overrides, in SB3's ``Monitor``.
 
     Args:
@@ -33,21 +35,26 @@ def make_env(env_id: str, observe: Sequence[str] | None = None,
         observe: Observation keys (default: the env's).
         scenario_overrides: Merged over the env's scenario.
         monitor: Wrap in ``Monitor`` (episode return, length and time in ``info["episode"]``).
+        env_kwargs: More ``gym.make`` arguments (e.g. ``scenarios`` of the mixed env).
+        social_goal: Add USAN's perceived social goal to the observations
+            (:class:`~usan_gym.agents.social_goal_feature.SocialGoalObservation`).
     """
-    kwargs: dict[str, Any] = {}
+    kwargs: dict[str, Any] = dict(env_kwargs or {})
     if observe is not None:
         kwargs["observe"] = list(observe)
     if scenario_overrides:
         kwargs["scenario_overrides"] = dict(scenario_overrides)
     env = gym.make(env_id, **kwargs)
+    if social_goal:
+        env = SocialGoalObservation(env)
     return Monitor(env) if monitor else env
 
 
-def _env_factory(env_id: str, observe: Sequence[str] | None,
-                 overrides: Mapping[str, Any] | None) -> Callable[[], gym.Env]:
+def _env_factory(env_id: str, observe: Sequence[str] | None, overrides: Mapping[str, Any] | None,
+                 env_kwargs: Mapping[str, Any] | None, social_goal: bool) -> Callable[[], gym.Env]:
     """A picklable maker of one monitored env (for ``SubprocVecEnv``)."""
     return functools.partial(make_env, env_id, None if observe is None else tuple(observe),
-                             None if not overrides else dict(overrides))
+                             None if not overrides else dict(overrides), True, dict(env_kwargs or {}), social_goal)
 
 
 def vec_env_name(vec_env: str, n_envs: int) -> str:
@@ -56,7 +63,8 @@ def vec_env_name(vec_env: str, n_envs: int) -> str:
 
 
 def make_vec_env(env_id: str, n_envs: int, observe: Sequence[str] | None, overrides: Mapping[str, Any] | None,
-                 vec_env: str = "subproc") -> VecEnv:
+                 vec_env: str = "subproc", env_kwargs: Mapping[str, Any] | None = None,
+                 social_goal: bool = False) -> VecEnv:
     """``n_envs`` monitored envs: in subprocesses (``subproc``, more than one env) or in this process.
 
     Args:
@@ -65,10 +73,12 @@ def make_vec_env(env_id: str, n_envs: int, observe: Sequence[str] | None, overri
         observe: Observation keys (default: the env's).
         overrides: Scenario overrides.
         vec_env: One of :data:`VEC_ENVS`.
+        env_kwargs: More ``gym.make`` arguments.
+        social_goal: Add the perceived social goal to the observations (see :func:`make_env`).
     """
     if vec_env not in VEC_ENVS:
         raise ValueError(f"unknown vec_env {vec_env!r}; choose one of {list(VEC_ENVS)}")
-    fns = [_env_factory(env_id, observe, overrides) for _ in range(n_envs)]
+    fns = [_env_factory(env_id, observe, overrides, env_kwargs, social_goal) for _ in range(n_envs)]
     return SubprocVecEnv(fns) if vec_env_name(vec_env, n_envs) == "SubprocVecEnv" else DummyVecEnv(fns)
 
 

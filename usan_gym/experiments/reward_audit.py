@@ -1,0 +1,89 @@
+"""The reward audit: does the shipped reward rank standing still below reaching the goal politely?
+
+For every env, run three reference behaviours on the same seeds and compare their mean episode
+returns under the scenario's reward weights (``rewards`` in the scenario YAML):
+
+* ``stand_still`` (v = 0 for the whole episode: what a policy learns when stopping is the safe optimum),
+* ``goal_seeker`` (drives straight at ``observation["goal"]``, blind to people and obstacles),
+* ``usan`` (reaches the goal and keeps the social rules).
+
+The ranking is sound (``order_ok``) when, in every env, ``usan`` returns more than both others (a social
+success pays most) and standing still returns less than the straight drive where the straight drive
+reaches the goal (moving to the goal pays more than waiting out the clock: standing still is not the
+safe optimum), but more than the straight drive where it hits people in most episodes (a collision
+costs more than a wait). The README's reward table is :func:`markdown_table` of this audit; the weights
+and the two rules that keep this order are documented in ``usan_gym.scenario_sections.RewardConfig``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from usan_gym.experiments.jobs import Job, run_local
+from usan_gym.experiments.runner import EpisodeRecord
+
+#: The audited behaviours, from worst to best under a sound reward.
+AUDIT_AGENTS: tuple[str, ...] = ("stand_still", "goal_seeker", "usan")
+
+
+def order_ok(row: dict[str, Any]) -> bool:
+    """The audit's ranking rule for one env's row (see the module docstring)."""
+    still, seeker, usan = (row[a]["return_mean"] for a in AUDIT_AGENTS)
+    crashes = row["goal_seeker"]["collision_rate"] > 0.5
+    return bool(usan > seeker and usan > still and (seeker < still if crashes else still < seeker))
+
+
+def audit_rows(records: Sequence[EpisodeRecord]) -> list[dict[str, Any]]:
+    """One row per env: mean return, success and collision rate of each audited agent, and ``order_ok``."""
+    rows = []
+    for env_id in dict.fromkeys(r.env_id for r in records):
+        row: dict[str, Any] = {"env": env_id}
+        for agent in AUDIT_AGENTS:
+            group = [r for r in records if r.env_id == env_id and r.agent == agent]
+            returns = np.array([r.total_reward for r in group], dtype=np.float64)
+            row[agent] = {"episodes": len(group), "return_mean": float(returns.mean()),
+                          "return_std": float(returns.std()),
+                          "success_rate": float(np.mean([r.outcome == "success" for r in group])),
+                          "collision_rate": float(np.mean([r.outcome.startswith("collision") for r in group]))}
+        row["order_ok"] = order_ok(row)
+        rows.append(row)
+    return rows
+
+
+def reward_audit(env_ids: Sequence[str], episodes: int, seed: int, workers: int = 1,
+                 progress: Callable[[Iterable], Iterable] | None = None) -> dict[str, Any]:
+    """Run the audit: ``episodes`` seeds (``seed ..``) per env and audited agent.
+
+    Returns:
+        ``{"rows": audit_rows(...), "config": {...}, "order_ok": all rows ok}``.
+    """
+    if episodes < 1:
+        raise ValueError(f"episodes must be at least 1, got {episodes}")
+    jobs = [Job(e, a, seed + k) for e in env_ids for a in AUDIT_AGENTS for k in range(episodes)]
+    rows = audit_rows(run_local(jobs, workers, progress))
+    return {"rows": rows, "order_ok": all(r["order_ok"] for r in rows),
+            "config": {"envs": list(env_ids), "episodes": episodes, "seed": seed}}
+
+
+def markdown_table(audit: dict[str, Any]) -> str:
+    """The audit as a Markdown table: mean return (success rate) of each agent per env."""
+    head = "| env | " + " | ".join(f"{a} return (success, collision)" for a in AUDIT_AGENTS) + " | order ok |"
+    lines = [head, "|" + "---|" * (len(AUDIT_AGENTS) + 2)]
+    for row in audit["rows"]:
+        cells = " | ".join(f"{row[a]['return_mean']:.2f} ({row[a]['success_rate']:.2f}, {row[a]['collision_rate']:.2f})"
+                           for a in AUDIT_AGENTS)
+        lines.append(f"| {row['env'].split('/')[1]} | {cells} | {'yes' if row['order_ok'] else 'NO'} |")
+    return "\n".join(lines)
+
+
+def write_audit(audit: dict[str, Any], out: Path) -> list[Path]:
+    """``reward_audit.json`` and ``reward_audit.md`` in ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "reward_audit.json").write_text(json.dumps(audit, indent=2) + "\n")
+    (out / "reward_audit.md").write_text(markdown_table(audit) + "\n")
+    return [out / "reward_audit.json", out / "reward_audit.md"]
