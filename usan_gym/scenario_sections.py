@@ -321,9 +321,8 @@ class RewardConfig(ScenarioModel):
 
     The weights are audited (``usan-gym reward-audit``, :mod:`usan_gym.experiments.reward_audit`, the
     README's reward table) so that the return ranks behaviours in the right order in every env:
-    a social success (USAN) above driving straight at the goal, which is above standing still where
-    the straight drive reaches the goal; hitting a person ranks below standing still. Two rules keep
-    that order: standing still must cost something (``time`` x the time limit is a clear loss: with
+    a social success (USAN) above driving straight at the goal and above standing still, and the
+    straight drive above standing still where it reaches the goal. Two rules keep that order: standing still must cost something (``time`` x the time limit is a clear loss: with
     -0.05 /s a 30 s wait cost only 1.5, less than one metre of progress, and waiting was the safe
     optimum of early RL policies), and waiting out the whole episode must cost less than a collision
     (``|time| x max_episode_steps x dt < |collision|``: no incentive to end an episode by crashing).
@@ -341,8 +340,10 @@ class RewardConfig(ScenarioModel):
     """Per second within intimate distance of a person (negative)."""
     personal_space: float = -0.3
     """Per second within personal distance of a person (negative)."""
-    activity_zone: float = -0.5
-    """Per second inside an activity zone (negative)."""
+    activity_zone: float = -2.0
+    """Per second inside an activity zone (negative). At -0.5 /s crossing a spectator's viewing zone
+    (about 1.5 s) cost less than the detour round it (about 4 s of ``time``), so the straight drive
+    out-earned USAN in ArtGallery and VendingMachine; at -2.0 /s the detour pays."""
     o_space: float = -1.0
     """Per second inside an O-space (negative)."""
     queue_cut: float = -3.0

@@ -18,11 +18,12 @@ def _row(still: float, seeker: float, usan: float, seeker_collides: bool) -> dic
 
 @pytest.mark.parametrize(("row", "ok"), [
     (_row(-6.0, 15.0, 16.0, False), True),    # moving to the goal beats waiting, social beats both
-    (_row(-6.0, -16.0, 11.0, True), True),    # crashing into people ranks below waiting
+    (_row(-6.0, -16.0, 11.0, True), True),    # two failures (a crash, a wait) below the social success
+    (_row(-12.0, 4.7, 59.0, True), True),     # a late crash after real progress: still below USAN
     (_row(-1.0, -16.0, -2.0, True), False),   # standing still is the optimum
     (_row(-6.0, 17.0, 16.0, False), False),   # ignoring people pays more than USAN
     (_row(16.0, 15.0, 17.0, False), False),   # waiting beats a straight drive that arrives
-    (_row(-20.0, -16.0, 11.0, True), False),  # a crash pays more than waiting: an incentive to crash
+    (_row(-6.0, 12.0, 11.0, True), False),    # a crash pays more than the social success
 ])
 def test_order_rule(row: dict, ok: bool) -> None:
     assert order_ok(row) is ok

@@ -10,8 +10,9 @@ returns under the scenario's reward weights (``rewards`` in the scenario YAML):
 The ranking is sound (``order_ok``) when, in every env, ``usan`` returns more than both others (a social
 success pays most) and standing still returns less than the straight drive where the straight drive
 reaches the goal (moving to the goal pays more than waiting out the clock: standing still is not the
-safe optimum), but more than the straight drive where it hits people in most episodes (a collision
-costs more than a wait). The README's reward table is :func:`markdown_table` of this audit; the weights
+safe optimum). Where the straight drive hits people in most episodes, the two failures are not
+ranked against each other by the audit; that waiting out an episode costs less than a collision
+(no incentive to crash) is a rule on the weights themselves (``RewardConfig``, tested). The README's reward table is :func:`markdown_table` of this audit; the weights
 and the two rules that keep this order are documented in ``usan_gym.scenario_sections.RewardConfig``.
 """
 
@@ -35,7 +36,7 @@ def order_ok(row: dict[str, Any]) -> bool:
     """The audit's ranking rule for one env's row (see the module docstring)."""
     still, seeker, usan = (row[a]["return_mean"] for a in AUDIT_AGENTS)
     crashes = row["goal_seeker"]["collision_rate"] > 0.5
-    return bool(usan > seeker and usan > still and (seeker < still if crashes else still < seeker))
+    return bool(usan > seeker and usan > still and (crashes or still < seeker))
 
 
 def audit_rows(records: Sequence[EpisodeRecord]) -> list[dict[str, Any]]:

@@ -235,6 +235,8 @@ def build_model(p: RunPlan, venv: VecEnv) -> BaseAlgorithm:
         return model
     resume = Path(p.config.resume)
     model = cls.load(str(resume), env=venv, device="cpu", tensorboard_log=tb)
+    # Fresh data worlds after the checkpoint's (the envs' generators are not in the checkpoint).
+    venv.seed(training_env_seed(p.config.seed) + int(model.num_timesteps))
     vecnormalize = model.get_vec_normalize_env()
     if vecnormalize is not None:
         npz = resume.with_suffix(".vecnormalize.npz")
