@@ -23,17 +23,19 @@ def test_shipped_configs_validate_for_every_env(algo: str) -> None:
         # What the record stores is the file's default entry with the env's own entry over it.
         assert hp.values == {**data["default"], **data.get(env_id, {})}
         assert list(hp.values)[:3] == ["policy", "n_timesteps", "n_envs"]  # file order kept
-        assert hp.settings.n_envs == data["default"]["n_envs"] and hp.source == f"configs/baselines/{algo}.yaml"
+        merged = {**data["default"], **data.get(env_id, {})}
+        assert hp.settings.n_envs == merged["n_envs"] and hp.source == f"configs/baselines/{algo}.yaml"
     assert load_hyperparameters("ppo", "usan/Hallway-v0").settings.n_timesteps == 120_000  # the env's own entry
     assert load_hyperparameters("ppo", "usan/JoinGroup-v0").settings.n_timesteps == 200_000  # default only
 
 
 def test_algorithm_arguments_and_our_keys_are_apart() -> None:
     hp = load_hyperparameters("ppo", "usan/MixedContext-v0")
-    assert hp.algo_kwargs == {"n_steps": 512, "batch_size": 128, "n_epochs": 5, "learning_rate": 0.0003,
+    assert hp.algo_kwargs == {"n_steps": 512, "batch_size": 256, "n_epochs": 10, "learning_rate": 0.0003,
                               "gamma": 0.99, "gae_lambda": 0.95, "clip_range": 0.2, "ent_coef": 0.0,
                               "vf_coef": 0.5, "max_grad_norm": 0.5}
-    assert hp.settings.final_eval_episodes == 60 and hp.gamma == 0.99
+    assert hp.settings.final_eval_episodes == 60 and hp.gamma == 0.99 and hp.settings.n_timesteps == 2_000_000
+    assert "social_goal" not in hp.algo_kwargs and not hp.settings.social_goal
     assert hp.policy_kwargs["net_arch"] == {"pi": [64, 64], "vf": [64, 64]}
     assert set(hp.algo_kwargs) <= set(algo_arguments("ppo"))
     assert "seed" not in algo_arguments("ppo") and "env" not in algo_arguments("sac")

@@ -11,6 +11,7 @@ from tqdm import tqdm
 from usan_gym.cli.common import agent_names, context_env_ids
 from usan_gym.experiments.evaluate import evaluate, format_table
 from usan_gym.experiments.reward_audit import markdown_table, reward_audit, write_audit
+from usan_gym.seeds import EVALUATION
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
@@ -50,10 +51,12 @@ def cmd_reward_audit(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``usan-gym evaluate``."""
     ev = subparsers.add_parser("evaluate", help="USAN vs baselines on every context: tables, CSV, JSON, plots")
-    ev.add_argument("--agents", default=None, help="comma separated (default: usan, its ablations and dwa)")
+    ev.add_argument("--agents", default=None, help="comma separated (default: usan, its ablations and every baseline)")
     ev.add_argument("--envs", default="all", help="env ids, comma separated, or 'all' (the seven context envs)")
     ev.add_argument("--episodes", type=int, default=2, help="episodes per env and agent")
-    ev.add_argument("--seed", type=int, default=1000, help="first episode seed (seeds seed..seed+episodes-1)")
+    ev.add_argument("--seed", type=int, default=EVALUATION.start,
+                     help="first episode seed (seeds seed..seed+episodes-1; default: the start of "
+                          "the pre-registered evaluation seed set, usan_gym.seeds)")
     ev.add_argument("--out", default="runs/evaluate", help="output folder ('' for none)")
     ev.add_argument("--workers", type=int, default=2, help="worker processes of the local backend")
     ev.add_argument("--backend", choices=["local", "ray"], default="local")

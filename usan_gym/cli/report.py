@@ -7,6 +7,7 @@ from pathlib import Path
 
 from usan_gym.cli.common import agent_names, context_env_ids
 from usan_gym.experiments.report import REFERENCE_AGENT, run_study
+from usan_gym.seeds import EVALUATION
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -27,7 +28,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     rep.add_argument("--agents", default=None, help="comma separated (default: as evaluate)")
     rep.add_argument("--envs", default="all", help="env ids, comma separated, or 'all' (the seven context envs)")
     rep.add_argument("--episodes", type=int, default=50, help="episodes per env and agent (50 for the study)")
-    rep.add_argument("--seed", type=int, default=1000, help="first episode seed (seeds seed..seed+episodes-1)")
+    rep.add_argument("--seed", type=int, default=EVALUATION.start,
+                     help="first episode seed (seeds seed..seed+episodes-1; default: the start of "
+                          "the pre-registered evaluation seed set, usan_gym.seeds)")
     rep.add_argument("--out", default="runs/report", help="output folder; an episodes.csv there is resumed")
     rep.add_argument("--workers", type=int, default=2, help="worker processes (local) or CPUs (ray)")
     rep.add_argument("--backend", choices=["local", "ray"], default="local")
