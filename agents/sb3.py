@@ -112,10 +112,16 @@ class UsanFeaturesExtractor(BaseFeaturesExtractor):
         row_dim: Width of each branch (and of the per-row MLPs).
         scan_channels: Channels of the scan convolutions.
         image_channels: Channels of the image convolutions.
+        scan_sectors: If set, the scan branch is the minimum range of each of this many equal sectors
+            (divided by the maximum range) through linear + ReLU to ``row_dim`` instead of the
+            convolutions: the nearest return per direction, what a local planner needs, at a fraction
+            of the cost (measured: the conv branch was 10 of the 17 ms of an extractor forward + backward
+            at batch 256, and SAC runs five such passes per gradient step). The beam count must be a
+            multiple of it.
     """
 
     def __init__(self, observation_space: spaces.Dict, features_dim: int = 128, row_dim: int = 32,
-                 scan_channels: int = 8, image_channels: int = 16) -> None:
+                 scan_channels: int = 8, image_channels: int = 16, scan_sectors: int | None = None) -> None:
         super().__init__(observation_space, features_dim)
         keys = set(observation_space.spaces)
         for key, partner in (("people", "people_mask"), ("detections", "detections_mask")):
@@ -140,11 +146,18 @@ class UsanFeaturesExtractor(BaseFeaturesExtractor):
         if "scan" in keys:
             high = float(np.max(observation_space["scan"].high))
             self.scan_scale = 1.0 / high if math.isfinite(high) and high > 0 else 0.1
-            c = scan_channels
-            self.scan_net = nn.Sequential(
-                nn.Conv1d(1, c, 5, stride=2, padding=2), nn.ReLU(),
-                nn.Conv1d(c, 2 * c, 5, stride=2, padding=2), nn.ReLU(),
-                nn.AdaptiveAvgPool1d(8), nn.Flatten(), nn.Linear(16 * c, row_dim), nn.ReLU())
+            beams = int(observation_space["scan"].shape[0])
+            self.scan_sectors = scan_sectors
+            if scan_sectors is not None:
+                if scan_sectors < 1 or beams % scan_sectors:
+                    raise ValueError(f"scan_sectors must divide the {beams} beams, got {scan_sectors}")
+                self.scan_net = nn.Sequential(nn.Linear(scan_sectors, row_dim), nn.ReLU())
+            else:
+                c = scan_channels
+                self.scan_net = nn.Sequential(
+                    nn.Conv1d(1, c, 5, stride=2, padding=2), nn.ReLU(),
+                    nn.Conv1d(c, 2 * c, 5, stride=2, padding=2), nn.ReLU(),
+                    nn.AdaptiveAvgPool1d(8), nn.Flatten(), nn.Linear(16 * c, row_dim), nn.ReLU())
             size += row_dim
         if "people" in keys:
             self.people_net = _mlp([5, row_dim, row_dim])
@@ -169,7 +182,11 @@ class UsanFeaturesExtractor(BaseFeaturesExtractor):
                 image = image.permute(0, 3, 1, 2)
             parts.append(self.image_net(image))
         if "scan" in self.keys:
-            parts.append(self.scan_net(observations["scan"].float().unsqueeze(1) * self.scan_scale))
+            scan = observations["scan"].float() * self.scan_scale
+            if self.scan_sectors is not None:
+                parts.append(self.scan_net(scan.reshape(scan.shape[0], self.scan_sectors, -1).amin(dim=-1)))
+            else:
+                parts.append(self.scan_net(scan.unsqueeze(1)))
         if "people" in self.keys:
             p = observations["people"].float()
             xy = p[..., 0:2]

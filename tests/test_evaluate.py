@@ -6,6 +6,7 @@ from pathlib import Path
 
 from usan_gym.experiments.evaluate import evaluate
 from usan_gym.experiments.jobs import Job, run_local
+from usan_gym.experiments.runner import applies
 
 
 def test_evaluate_one_short_episode_writes_its_files(tmp_path: Path) -> None:
@@ -33,3 +34,10 @@ def test_results_do_not_depend_on_the_number_of_workers() -> None:
     two = run_local(jobs, workers=2)
     assert [r.metrics for r in one] == [r.metrics for r in two]
     assert [r.outcome for r in one] == [r.outcome for r in two]
+
+
+def test_rl_rows_only_where_the_policy_was_trained() -> None:
+    assert applies("sac", "usan/Hallway-v0") and not applies("sac", "usan/JoinGroup-v0")
+    assert applies("ppo", "usan/JoinGroup-v0")  # the mixed-context policy covers every context
+    assert applies("ppo_social_goal", "usan/JoinQueue-v0") and not applies("ppo_social_goal", "usan/Hallway-v0")
+    assert applies("usan", "usan/Other-v0") and applies("dwa", "usan/MultiContext-v0")

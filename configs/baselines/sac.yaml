@@ -27,17 +27,19 @@ default:
     activation_fn: relu
     features_extractor_kwargs: {features_dim: 128, row_dim: 32}
 usan/Hallway-v0:
-  # The shipped sac_hallway run: 300k env steps, one env, one gradient step per env step (rl-zoo-style
-  # continuous-control settings: [256, 256], batch 256, 10k random warm-up steps, tau 0.02).
+  # The shipped sac_hallway run: 300k env steps, one env, rl-zoo-style continuous-control settings
+  # ([256, 256], 10k random warm-up steps, tau 0.02). One gradient step per 4 env steps, batch 128:
+  # on this 2-core host one SAC gradient step at batch 256 cost 60-150 ms (five extractor passes), so
+  # one per env step would have taken 5 h or more for 300k steps; the scan is read as 13 sector minima.
   n_timesteps: 300000
   n_envs: 1
   scenario_overrides:     # a 91-beam laser (every 3rd beam of the default 271), as the PPO mixed run
     sensors: {laser: {beams: 91}}
-  train_freq: 1
+  train_freq: 4
   gradient_steps: 1
   buffer_size: 300000
   learning_starts: 10000
-  batch_size: 256
+  batch_size: 128
   learning_rate: 0.00073
   tau: 0.02
   eval_freq: 25000
@@ -47,4 +49,4 @@ usan/Hallway-v0:
   policy_kwargs:
     net_arch: [256, 256]
     activation_fn: relu
-    features_extractor_kwargs: {features_dim: 128, row_dim: 32}
+    features_extractor_kwargs: {features_dim: 128, row_dim: 32, scan_sectors: 13}

@@ -347,3 +347,26 @@ def test_a_social_goal_policy_trained_on_a_coarse_laser_acts_in_the_default_env(
             obs, *_ = env.step(action)
     finally:
         env.close()
+
+
+def test_sector_scan_branch_reads_the_nearest_return_of_each_sector() -> None:
+    space = extractor_space()
+    beams = space["scan"].shape[0]
+    sectors = next(k for k in (13, 7, 5, 3, 1) if beams % k == 0)
+    th.manual_seed(0)
+    net = UsanFeaturesExtractor(space, features_dim=16, scan_sectors=sectors)
+    obs = batch(space, 1)
+    out = net(obs)
+    assert out.shape == (4, 16) and th.isfinite(out).all()
+    # Raising a beam that is not its sector's minimum changes nothing; lowering it below does.
+    scan = th.full_like(obs["scan"], 5.0)
+    scan[:, 0] = 1.0
+    base = net({**obs, "scan": scan})
+    farther = scan.clone()
+    farther[:, 1] = 6.0
+    assert th.equal(net({**obs, "scan": farther}), base)
+    nearer = scan.clone()
+    nearer[:, -1] = 0.5
+    assert not th.allclose(net({**obs, "scan": nearer}), base)
+    with pytest.raises(ValueError, match="scan_sectors must divide"):
+        UsanFeaturesExtractor(space, scan_sectors=beams + 1)

@@ -20,7 +20,7 @@ from tqdm import tqdm
 from usan_gym.experiments.jobs import Job, run_local
 from usan_gym.experiments.plots import MAX_TRAJECTORY_PANELS, plot_timelines, plot_trajectories
 from usan_gym.experiments.ray_backend import run_ray
-from usan_gym.experiments.runner import EpisodeRecord
+from usan_gym.experiments.runner import EpisodeRecord, applies
 
 #: Columns shown in the printed table, in order, when present.
 TABLE_METRICS: tuple[tuple[str, str], ...] = (
@@ -127,7 +127,7 @@ def evaluate(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed:
     # One scene picture per (env, seed) shown in the trajectory figures: the first agent's.
     jobs = [Job(e, a, seed + k, keep_view=(a == agents[0] and k < MAX_TRAJECTORY_PANELS),
                 keep_trace=(k == 0 and e == trace_env))
-            for e in env_ids for a in agents for k in range(episodes)]
+            for e in env_ids for a in agents for k in range(episodes) if applies(a, e)]
     progress = (lambda it: tqdm(it, total=len(jobs), desc="episodes", unit="ep")) if show_progress else None
     if backend == "local":
         records = run_local(jobs, workers, progress)

@@ -26,7 +26,7 @@ from tqdm import tqdm
 from usan_gym.experiments.jobs import Job, run_local
 from usan_gym.experiments.plots import plot_outcome_bars, plot_violation_bars
 from usan_gym.experiments.ray_backend import run_ray
-from usan_gym.experiments.runner import EpisodeRecord
+from usan_gym.experiments.runner import EpisodeRecord, applies
 from usan_gym.experiments.stats import Interval, bootstrap_mean_interval, paired_wilcoxon, wilson_interval
 
 #: The episode outcomes whose rates the report gives.
@@ -126,7 +126,7 @@ def missing_jobs(env_ids: Sequence[str], agents: Sequence[str], seeds: Sequence[
                  done: Iterable[EpisodeRecord]) -> list[Job]:
     """The (env, agent, seed) jobs of the study that ``done`` does not hold yet, in a fixed order."""
     have = {(r.env_id, r.agent, r.seed) for r in done}
-    return [Job(e, a, s) for e in env_ids for a in agents for s in seeds if (e, a, s) not in have]
+    return [Job(e, a, s) for e in env_ids for a in agents for s in seeds if (e, a, s) not in have and applies(a, e)]
 
 
 def _runner(backend: str) -> Callable[[Sequence[Job], int], list[EpisodeRecord]]:

@@ -12,8 +12,9 @@ success pays most) and standing still returns less than the straight drive where
 reaches the goal (moving to the goal pays more than waiting out the clock: standing still is not the
 safe optimum). Where the straight drive hits people in most episodes, the two failures are not
 ranked against each other by the audit; that waiting out an episode costs less than a collision
-(no incentive to crash) is a rule on the weights themselves (``RewardConfig``, tested). The README's reward table is :func:`markdown_table` of this audit; the weights
-and the two rules that keep this order are documented in ``usan_gym.scenario_sections.RewardConfig``.
+(no incentive to crash) is a rule on the weights themselves (tested). The README's reward table is
+:func:`markdown_table` of this audit; the weights and the two rules that keep this order are
+documented in ``usan_gym.scenario_sections.RewardConfig``.
 """
 
 from __future__ import annotations

@@ -124,6 +124,27 @@ DEFAULT_AGENTS: tuple[str, ...] = ("usan", "usan_oracle", "usan_weighted_sum", "
                                    "dwa_literal_goal", "ros_dwa", "social_dwa", "ppo", "sac")
 
 
+#: The envs the social-goal PPO was trained on (the mixed env's two join scenarios).
+SOCIAL_GOAL_POLICY_ENVS: tuple[str, ...] = ("usan/JoinGroup-v0", "usan/JoinQueue-v0")
+#: The env whose policy stands in for envs without their own.
+MIXED_ENV_ID = "usan/MixedContext-v0"
+
+
+def applies(name: str, env_id: str) -> bool:
+    """Whether agent ``name`` has a row in ``env_id``: an RL policy only where it was trained.
+
+    ``ppo`` / ``sac`` run the policy trained on that env, else the mixed-context one; an env with
+    neither gets no row (a policy trained on another env is never presented as that env's row).
+    ``ppo_social_goal`` runs in the join tasks it was trained on. Every other agent runs everywhere.
+    """
+    if name in ("ppo", "sac"):
+        trained = agents.Sb3Agent.shipped()[name]
+        return env_id in trained or MIXED_ENV_ID in trained
+    if name == "ppo_social_goal":
+        return env_id in SOCIAL_GOAL_POLICY_ENVS
+    return True
+
+
 def make_agent(name: str, env: gym.Env, seed: int) -> Agent:
     """An agent by name (see :data:`AGENT_FACTORIES`), built for ``env``'s robot (limits and sensors)."""
     if name not in AGENT_FACTORIES:

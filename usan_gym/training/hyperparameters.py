@@ -110,6 +110,8 @@ class ExtractorKwargs(StrictModel):
     """Channels of the scan convolutions."""
     image_channels: pydantic.PositiveInt | None = None
     """Channels of the image convolutions."""
+    scan_sectors: pydantic.PositiveInt | None = None
+    """Read the scan as this many sector minima (must divide the beam count) instead of convolutions."""
 
 
 class PolicyKwargs(StrictModel):
