@@ -46,3 +46,5 @@ usan/MixedContext-v0:
   eval_episodes: 10
   checkpoint_freq: 100000
   final_eval_episodes: 60
+  policy_kwargs:          # the scan as 13 sector minima (cheaper updates than the convolutions)
+    features_extractor_kwargs: {features_dim: 128, row_dim: 32, scan_sectors: 13}

@@ -21,7 +21,11 @@ def test_shipped_configs_validate_for_every_env(algo: str) -> None:
     for env_id in usan_gym.ENV_IDS:
         hp = load_hyperparameters(algo, env_id)
         # What the record stores is the file's default entry with the env's own entry over it.
-        assert hp.values == {**data["default"], **data.get(env_id, {})}
+        own = data.get(env_id, {})
+        expected = {**data["default"], **own}
+        if "policy_kwargs" in own:  # policy_kwargs merge one level deep
+            expected["policy_kwargs"] = {**data["default"]["policy_kwargs"], **own["policy_kwargs"]}
+        assert hp.values == expected
         assert list(hp.values)[:3] == ["policy", "n_timesteps", "n_envs"]  # file order kept
         merged = {**data["default"], **data.get(env_id, {})}
         assert hp.settings.n_envs == merged["n_envs"] and hp.source == f"configs/baselines/{algo}.yaml"
