@@ -11,7 +11,10 @@ One mechanism replaces the CNN's rolling mean, the label hold and the selector's
 * **observation** (the CNN's measured confusion on drive frames): the CNN's arg-max label z is an
   observation with likelihood P(z | context i) = C[i, z], the row-normalized confusion matrix C (rows
   true context, columns CNN label) floored at ``floor`` so that no single frame can rule a context
-  out: b_i ∝ b'_i max(C[i, z], floor).
+  out, counted with the weight w in (0, 1]: b_i ∝ b'_i max(C[i, z], floor)^w. Frames 0.2 s apart are
+  not independent looks (a drive along a bare wall gives the same wrong label many frames in a row),
+  and C is measured per frame; w = 1 / (frames per independent look) is the standard correction for
+  correlated evidence (a tempered likelihood), w = 1 the plain filter.
 
 The label is arg-max b and its confidence max b. Because the transition puts at least h / (K - 1) on
 every context before each update, a real change is followed within a bounded number of frames
@@ -79,6 +82,17 @@ def filter_step(belief: np.ndarray, labels: np.ndarray, likelihood: np.ndarray, 
     return posterior / posterior.sum(axis=-1, keepdims=True)
 
 
+def tempered(likelihood: np.ndarray, weight: float) -> np.ndarray:
+    """The likelihood table raised to the evidence weight, L^w (0 < w <= 1).
+
+    Raises:
+        ValueError: For a weight outside (0, 1].
+    """
+    if not 0.0 < weight <= 1.0:
+        raise ValueError(f"evidence weight must be in (0, 1], got {weight}")
+    return np.asarray(likelihood, dtype=np.float64) ** weight
+
+
 def filter_sequences(labels: np.ndarray, likelihood: np.ndarray, h: float,
                      starts: np.ndarray | None = None) -> np.ndarray:
     """Beliefs (T, K) of a label sequence (T,), restarted from the uniform belief at each index in ``starts``.
@@ -107,14 +121,19 @@ class ContextFilter:
         frame_period: Time between two CNN frames [s] (``cnn_every`` control steps).
         dwell_time: Expected time the robot stays in one region [s].
         floor: Smallest likelihood of a label (0 < floor < 1 / K).
+        evidence_weight: Weight w of one frame's evidence, 0 < w <= 1 (see the module docstring).
+
+    Attributes:
+        likelihood: The tempered table L^w (K, K) the updates use.
+        h: The per-frame switch probability.
 
     Raises:
-        ValueError: For a bad matrix, period, dwell time or floor.
+        ValueError: For a bad matrix, period, dwell time, floor or weight.
     """
 
     def __init__(self, confusion: Sequence[Sequence[float]] | np.ndarray, frame_period: float, dwell_time: float,
-                 floor: float = DEFAULT_FLOOR) -> None:
-        self.likelihood = observation_model(confusion, floor)
+                 floor: float = DEFAULT_FLOOR, evidence_weight: float = 1.0) -> None:
+        self.likelihood = tempered(observation_model(confusion, floor), evidence_weight)
         self.h = hazard(frame_period, dwell_time)
         self.k = len(self.likelihood)
         self.reset()

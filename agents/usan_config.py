@@ -82,6 +82,9 @@ class ContextFilterConfig(AgentModel):
     ``cnn_every * dt / dwell_time``."""
     floor: Annotated[float, Field(gt=0, lt=0.25)] = 0.01
     """Smallest likelihood of a CNN label given a context, in (0, 1/4)."""
+    evidence_weight: Annotated[float, Field(gt=0, le=1)] = 1.0
+    """Weight of one CNN frame's evidence in (0, 1]: 1 / (frames per independent look), since consecutive
+    drive frames repeat the same view (1 = every frame an independent observation)."""
     confusion: Annotated[tuple[tuple[NonNegativeFloat, ...], ...], BeforeValidator(_matrix_to_tuples),
                          AfterValidator(_check_confusion)] = (
         (1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0))

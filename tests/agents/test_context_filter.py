@@ -65,6 +65,13 @@ def test_it_switches_within_a_bounded_number_of_frames() -> None:
     assert _filter(dwell=2.0).switch_frames(ART, HALL) < f.switch_frames(ART, HALL)
 
 
+def test_a_smaller_evidence_weight_holds_longer_and_switches_later() -> None:
+    plain, tempered_filter = _filter(), ContextFilter(DRIVE_CONFUSION, 0.2, 14.0, evidence_weight=0.3)
+    for a, b in [(ART, HALL), (OTHER, VEND), (HALL, ART)]:
+        assert tempered_filter.switch_frames(a, b) > plain.switch_frames(a, b)
+    np.testing.assert_allclose(tempered_filter.likelihood, plain.likelihood ** 0.3)
+
+
 def test_vectorized_sequences_match_the_stateful_filter() -> None:
     f = _filter()
     rng = np.random.default_rng(1)
@@ -95,6 +102,8 @@ def test_observation_model_normalizes_and_floors() -> None:
     (dict(floor=0.0), "floor must be in"),
     (dict(frame_period=0.0), "frame_period > 0"),
     (dict(dwell_time=0.1), "dwell_time > frame_period"),
+    (dict(evidence_weight=0.0), "evidence weight"),
+    (dict(evidence_weight=1.5), "evidence weight"),
 ])
 def test_bad_parameters_raise_clear_errors(kwargs: dict, match: str) -> None:
     args = dict(confusion=DRIVE_CONFUSION, frame_period=0.2, dwell_time=14.0) | kwargs

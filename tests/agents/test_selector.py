@@ -93,6 +93,7 @@ def test_all_objectives_ablation() -> None:
     ({"context_filter": {"confusion": [[1, -1, 0, 0]] * 4}}, "context_filter.confusion[0][1]", "greater than or equal"),
     ({"context_filter": {"floor": 0.5}}, "context_filter.floor", "less than 0.25"),
     ({"context_filter": {"dwell_time": 0.0}}, "context_filter.dwell_time", "greater than 0"),
+    ({"context_filter": {"evidence_weight": 0.0}}, "context_filter.evidence_weight", "greater than 0"),
     ({"perception": {"smoothing_window": 5}}, "perception.smoothing_window", "unknown key"),
 ])
 def test_bad_table_names_field_and_file(patch: dict, field: str, words: str) -> None:

@@ -203,7 +203,7 @@ def measure_drive_context(env_ids: Sequence[str] = DRIVE_EVAL_ENVS, drivers: Seq
     result.update({"seeds": [int(seed), int(seed + episodes - 1)], "drivers": list(drivers), "episodes": int(episodes),
                    "frame_period_s": period, "model": str(model_path or default_model_path()),
                    "filter": {"dwell_time": config.context_filter.dwell_time, "floor": config.context_filter.floor,
-                              "hazard_per_frame": cf.h,
+                              "evidence_weight": config.context_filter.evidence_weight, "hazard_per_frame": cf.h,
                               "confusion": [list(r) for r in config.context_filter.confusion]}})
     return result
 
