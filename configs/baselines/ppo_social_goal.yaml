@@ -5,7 +5,7 @@
 # Same keys and validation as configs/baselines/ppo.yaml.
 default:
   policy: MultiInputPolicy
-  n_timesteps: 600000
+  n_timesteps: 150000     # the shipped run: its training episodes succeeded every time from about 100k steps
   n_envs: 4
   n_steps: 512            # per env: 2048 steps per rollout with 4 envs
   batch_size: 256

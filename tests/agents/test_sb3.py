@@ -208,6 +208,15 @@ def test_resume_continues_from_a_checkpoint(tmp_path: Path) -> None:
     assert result.record["training"]["timesteps"] == 256
     assert result.record["training"]["resumed_from"] == str(checkpoint)
     assert "evaluation" not in result.record
+    # The card covers the whole run: the checkpoint's episodes and wall-clock come back with it.
+    history = json.loads(checkpoint.with_suffix(".episodes.json").read_text())
+    assert history["episodes"] == first.episodes[:len(history["episodes"])] and history["wall_clock_s"] > 0
+    assert result.episodes[:len(history["episodes"])] == history["episodes"]
+    assert result.record["training"]["wall_clock_s_before_resume"] == history["wall_clock_s"]
+    # A zero-step resume (export a stopped run's checkpoint) keeps the curve and the speed of the run.
+    export = train(TrainConfig("ppo", "usan/Hallway-v0", timesteps=128, out=tmp_path / "c", resume=checkpoint,
+                               **common))
+    assert export.episodes == history["episodes"] and export.record["training"]["steps_per_s"] > 0
 
 
 def test_sb3_agent_is_an_agent_with_every_hook() -> None:

@@ -6,6 +6,7 @@ Imports stable-baselines3 at its top: only training code imports this module (do
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from pathlib import Path
@@ -47,15 +48,56 @@ class SocialMetricsCallback(BaseCallback):
 
 
 class NpzCheckpointCallback(CheckpointCallback):
-    """``CheckpointCallback`` that writes VecNormalize statistics as NPZ (no pickle) beside each zip."""
+    """``CheckpointCallback`` that also writes, beside each zip, what a resumed run needs to continue.
+
+    * ``<zip stem>.vecnormalize.npz``: the VecNormalize statistics (no pickle), when there are any;
+    * ``<zip stem>.episodes.json``: the training episodes so far (``social.episodes``, with those of the
+      runs it resumed) and the wall-clock seconds spent, so that the final card's learning curve and
+      speed cover the whole run, not only its last part (:func:`read_run_history`).
+
+    Args:
+        save_freq: As ``CheckpointCallback`` (calls of the callback).
+        save_path: Folder of the checkpoints.
+        name_prefix: Stem prefix of the files.
+        social: The run's social-metrics callback (its episodes are saved).
+        history: The episodes and wall-clock of the runs before this one (a resumed run), or None.
+    """
+
+    def __init__(self, save_freq: int, save_path: str, name_prefix: str, social: SocialMetricsCallback,
+                 history: dict[str, Any] | None = None) -> None:
+        super().__init__(save_freq, save_path, name_prefix=name_prefix)
+        self.social = social
+        self.history = history or {"episodes": [], "wall_clock_s": 0.0}
+        self.started = time.perf_counter()
 
     def _on_step(self) -> bool:
         keep = super()._on_step()
-        vecnormalize = self.model.get_vec_normalize_env()
-        if self.n_calls % self.save_freq == 0 and vecnormalize is not None:
+        if self.n_calls % self.save_freq == 0:
             zip_path = Path(self._checkpoint_path(extension="zip"))
-            save_vecnormalize_npz(vecnormalize, zip_path.with_suffix(".vecnormalize.npz"))
+            vecnormalize = self.model.get_vec_normalize_env()
+            if vecnormalize is not None:
+                save_vecnormalize_npz(vecnormalize, zip_path.with_suffix(".vecnormalize.npz"))
+            record = {"episodes": self.social.episodes,
+                      "wall_clock_s": round(time.perf_counter() - self.started, 1)}
+            zip_path.with_suffix(".episodes.json").write_text(json.dumps(record) + "\n")
         return keep
+
+
+def read_run_history(checkpoint: Path) -> dict[str, Any]:
+    """The episodes and wall-clock saved beside a checkpoint zip (empty when the file is missing).
+
+    Raises:
+        ValueError: A history file that is not the JSON :class:`NpzCheckpointCallback` writes.
+    """
+    path = Path(checkpoint).with_suffix(".episodes.json")
+    if not path.is_file():
+        return {"episodes": [], "wall_clock_s": 0.0}
+    try:
+        data = json.loads(path.read_text())
+        episodes, wall = list(data["episodes"]), float(data["wall_clock_s"])
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ValueError(f"{path}: not a run history written by the trainer: {err}") from err
+    return {"episodes": episodes, "wall_clock_s": wall}
 
 
 class StopAfterSeconds(BaseCallback):

@@ -35,7 +35,12 @@ import usan_gym
 from usan_gym.agents.sb3 import ALGOS, export_policy, load_vecnormalize_npz, model_name, policy_kwargs_for_sb3
 from usan_gym.scenario import deep_merge
 from usan_gym.seeds import DATA, check_not_evaluation
-from usan_gym.training.callbacks import NpzCheckpointCallback, SocialMetricsCallback, StopAfterSeconds
+from usan_gym.training.callbacks import (
+    NpzCheckpointCallback,
+    SocialMetricsCallback,
+    StopAfterSeconds,
+    read_run_history,
+)
 from usan_gym.training.evaluation import evaluate_policy_file
 from usan_gym.training.hyperparameters import Hyperparameters, algo_class, load_hyperparameters
 from usan_gym.training.model_card import learning_curve, model_card, plot_learning_curve
@@ -209,10 +214,19 @@ def build_envs(p: RunPlan) -> tuple[VecEnv, VecEnv]:
     return venv, eval_env
 
 
-def build_callbacks(p: RunPlan, eval_env: VecEnv) -> tuple[SocialMetricsCallback, list[BaseCallback]]:
-    """The social-metrics callback and every callback of the run (evaluation, checkpoints if configured)."""
+def build_callbacks(p: RunPlan, eval_env: VecEnv, history: dict[str, Any] | None = None
+                    ) -> tuple[SocialMetricsCallback, list[BaseCallback]]:
+    """The social-metrics callback and every callback of the run (evaluation, checkpoints if configured).
+
+    Args:
+        p: The run.
+        eval_env: The env of ``EvalCallback``.
+        history: The episodes and wall-clock of the runs this one resumes (:func:`read_run_history`).
+    """
     settings, out = p.hp.settings, p.out
+    history = history or {"episodes": [], "wall_clock_s": 0.0}
     social = SocialMetricsCallback()
+    social.episodes = list(history["episodes"])
     callbacks: list[BaseCallback] = [social]
     if settings.eval_freq:
         callbacks.append(EvalCallback(eval_env, n_eval_episodes=settings.eval_episodes,
@@ -220,7 +234,7 @@ def build_callbacks(p: RunPlan, eval_env: VecEnv) -> tuple[SocialMetricsCallback
                                       best_model_save_path=str(out / "eval"), deterministic=True, verbose=0))
     if settings.checkpoint_freq:
         callbacks.append(NpzCheckpointCallback(max(1, settings.checkpoint_freq // p.n_envs), str(out / "checkpoints"),
-                                               name_prefix=p.name))
+                                               name_prefix=p.name, social=social, history=history))
     return social, callbacks
 
 
@@ -303,12 +317,19 @@ def train(config: TrainConfig) -> TrainResult:
     """
     torch.set_num_threads(config.torch_threads)
     p = plan_run(config)
+    history = read_run_history(Path(config.resume)) if config.resume is not None else None
     venv, eval_env = build_envs(p)
     try:
-        social, callbacks = build_callbacks(p, eval_env)
+        social, callbacks = build_callbacks(p, eval_env, history)
         model = build_model(p, venv)
         wall, steps = learn(p, model, callbacks)
-        files, saved = export_and_evaluate(p, model, training_record(p, model, social.episodes, wall, steps))
+        record = training_record(p, model, social.episodes, wall, steps)
+        if history is not None:  # the card covers the whole run: the checkpoint's part and this one
+            total = wall + history["wall_clock_s"]
+            record["training"]["wall_clock_s"] = round(total, 1)
+            record["training"]["wall_clock_s_before_resume"] = history["wall_clock_s"]
+            record["training"]["steps_per_s"] = round(model.num_timesteps / total, 1) if total > 0 else 0.0
+        files, saved = export_and_evaluate(p, model, record)
         return TrainResult(model, files, saved, social.episodes)
     finally:
         venv.close()
