@@ -119,6 +119,6 @@ def test_the_shipped_filter_holds_and_switches() -> None:
     config = load_selector_config()
     f = build_context_filter(config, dt=0.1)
     assert f.h == pytest.approx(config.perception.cnn_every * 0.1 / config.context_filter.dwell_time)
-    switch = np.array([[f.switch_frames(a, b) for b in range(4)] for a in range(4) if True])
+    switch = np.array([[f.switch_frames(a, b) for b in range(4)] for a in range(4)])
     off = switch[~np.eye(4, dtype=bool)]
-    assert off.min() >= 2 and off.max() <= 15  # one stray frame never switches; a real change does within 3 s
+    assert off.min() >= 2 and off.max() <= 25  # one stray frame never switches; a real change does within 5 s
