@@ -25,6 +25,7 @@ from usan_gym.agents.sb3 import (
     space_to_json,
     subsample_scan,
 )
+from usan_gym.experiments.runner import make_agent, run_episode
 from usan_gym.training.evaluation import evaluate_policy_file
 from usan_gym.training.sb3 import TrainConfig, train
 from usan_gym.training.vec_env import make_env
@@ -379,3 +380,15 @@ def test_sector_scan_branch_reads_the_nearest_return_of_each_sector() -> None:
     assert not th.allclose(net({**obs, "scan": nearer}), base)
     with pytest.raises(ValueError, match="scan_sectors must divide"):
         UsanFeaturesExtractor(space, scan_sectors=beams + 1)
+
+
+def test_the_shipped_social_goal_policy_joins_from_observations_only() -> None:
+    env = gym.make("usan/JoinQueue-v0")
+    try:
+        agent = make_agent("ppo_social_goal", env, seed=0)
+        assert isinstance(agent, Sb3Agent) and "social_goal" in agent.observe
+        record = run_episode(env, agent, "usan/JoinQueue-v0", "ppo_social_goal", seed=11)
+        assert record.outcome == "success"  # 29 of 29 held-out queue joins in its card (seeds 100000..)
+        assert record.metrics["queue_cut"] == 0.0
+    finally:
+        env.close()

@@ -121,7 +121,7 @@ AGENT_FACTORIES: dict[str, Callable[[gym.Env, int], Agent]] = {
 
 #: What ``usan-gym evaluate`` runs by default.
 DEFAULT_AGENTS: tuple[str, ...] = ("usan", "usan_oracle", "usan_weighted_sum", "usan_all_objectives", "dwa",
-                                   "dwa_literal_goal", "ros_dwa", "social_dwa", "ppo", "sac")
+                                   "dwa_literal_goal", "ros_dwa", "social_dwa", "ppo", "ppo_social_goal", "sac")
 
 
 #: The envs the social-goal PPO was trained on (the mixed env's two join scenarios).
