@@ -23,6 +23,7 @@ from usan_gym.training.context_cnn import (
     augment,
     channel_stats,
     evaluate,
+    load_datasets,
     train_context,
     train_context_files,
 )
@@ -162,6 +163,23 @@ def test_train_context_files_writes_the_checkpoint_and_its_card(tiny_data: Image
     more = train_context_files(tmp_path / "train", tmp_path / "val", tmp_path / "m2.pt", config, init=tmp_path / "m.pt")
     assert more.meta["init"]["checkpoint"] == str(tmp_path / "m.pt")
     assert more.meta["init"]["best_epoch"] == meta["best_epoch"]
+
+
+def test_training_mixes_dataset_folders(tiny_data: ImageDataset, tmp_path: Path) -> None:
+    """Curated splits and drive frames train together; folders of another image size are refused."""
+    save_dataset(tiny_data, tmp_path / "a")
+    save_dataset(tiny_data, tmp_path / "b")
+    images, labels, summary = load_datasets([tmp_path / "a", tmp_path / "b"])
+    assert len(images) == 2 * len(tiny_data) and np.array_equal(labels[len(tiny_data):], tiny_data.labels)
+    assert [s["folder"] for s in summary] == [str(tmp_path / "a"), str(tmp_path / "b")]
+    assert summary[0]["size"] == len(tiny_data) and summary[0]["split"] == tiny_data.manifest["split"]
+    small = ImageDataset(tiny_data.images[:, ::2, ::2].copy(), tiny_data.labels, tiny_data.seeds, tiny_data.poses,
+                         tiny_data.sources, tiny_data.manifest)
+    save_dataset(small, tmp_path / "small")
+    with pytest.raises(ValueError, match="different image shapes"):
+        load_datasets([tmp_path / "a", tmp_path / "small"])
+    with pytest.raises(ValueError, match="no dataset folder"):
+        load_datasets([])
 
 
 def test_train_and_eval_commands(tiny_data: ImageDataset, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
