@@ -139,17 +139,18 @@ def test_violation_bars_show_each_metric_where_it_applies(tmp_path: Path, figure
 
 def test_learning_curves_of_the_shipped_policies(tmp_path: Path) -> None:
     records = shipped_learning_curves()
-    assert set(records) == {"ppo_hallway", "ppo_mixed_context", "sac_hallway"}
+    assert set(records) == {"ppo_hallway", "ppo_mixed_context", "ppo_social_goal", "sac_hallway"}
     fig = learning_curve_figure(records)
     try:
         ret, success, collision = fig.axes
-        assert [ln.get_label() for ln in ret.get_lines()] == ["PPO on Hallway-v0", "PPO on MixedContext-v0",
-                                                               "SAC on Hallway-v0"]
+        assert [ln.get_label() for ln in ret.get_lines()] == [
+            "PPO on Hallway-v0", "PPO on MixedContext-v0", "PPO on MixedContext-v0 (join tasks, social goal)",
+            "SAC on Hallway-v0"]
         curve = records["ppo_hallway"]["learning_curve"]
         line = success.get_lines()[0]
         np.testing.assert_allclose(line.get_xdata(), np.asarray(curve["timesteps"]) / 1000.0)
         np.testing.assert_allclose(line.get_ydata(), curve["success_rate"])
-        np.testing.assert_allclose(collision.get_lines()[2].get_ydata(),
+        np.testing.assert_allclose(collision.get_lines()[3].get_ydata(),
                                    records["sac_hallway"]["learning_curve"]["collision_rate"])
     finally:
         pyplot().close(fig)

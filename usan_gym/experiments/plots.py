@@ -374,6 +374,8 @@ def learning_curve_figure(records: dict[str, dict[str, Any]]) -> Any:
         curve = record["learning_curve"]
         steps = np.asarray(curve["timesteps"], dtype=np.float64) / 1000.0
         label = f"{record['algo'].upper()} on {record['env_id'].split('/')[-1]}"
+        if record.get("training", {}).get("hyperparameters", {}).get("social_goal"):
+            label += " (join tasks, social goal)"
         for ax, (key, _) in zip(axes, panels, strict=True):
             ax.plot(steps, curve[key], color=colors[name], lw=1.5, marker=".", ms=3, label=label)
     for ax, (key, title) in zip(axes, panels, strict=True):
