@@ -53,6 +53,18 @@ def test_run_writes_metrics_and_animation(tmp_path: Path, capsys: pytest.Capture
     assert "wrote" in capsys.readouterr().out
 
 
+@pytest.mark.slow
+def test_reward_audit_writes_its_table(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "audit"
+    assert main(["reward-audit", "--envs", "usan/Hallway-v0", "--episodes", "1", "--workers", "1",
+                 "--seed", "3", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "| Hallway-v0 |" in printed and "holds in every env" in printed
+    audit = json.loads((out / "reward_audit.json").read_text())
+    assert audit["order_ok"] and audit["config"] == {"envs": ["usan/Hallway-v0"], "episodes": 1, "seed": 3}
+    assert (out / "reward_audit.md").read_text().startswith("| env | stand_still")
+
+
 def test_run_rejects_unknown_agent_and_env(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["run", "--env", "usan/Hallway-v0", "--agent", "nobody", "--no-video", "--out", "/tmp/x"]) == 2
     assert "unknown agent" in capsys.readouterr().err

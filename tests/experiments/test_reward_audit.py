@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from usan_gym.experiments.reward_audit import audit_rows, markdown_table, order_ok, reward_audit
+from usan_gym.experiments.reward_audit import audit_rows, markdown_table, order_ok
 from usan_gym.experiments.runner import EpisodeRecord
 from usan_gym.scenario import load_scenario
 
@@ -44,9 +44,3 @@ def test_waiting_out_an_episode_costs_less_than_a_collision_in_every_shipped_sce
         scenario = load_scenario(name)
         wait = abs(scenario.rewards.time) * scenario.task.max_episode_steps * scenario.robot.dt
         assert 0.0 < wait < abs(scenario.rewards.collision), name
-
-
-@pytest.mark.slow
-def test_the_shipped_weights_rank_the_behaviours_right_in_the_hallway() -> None:
-    audit = reward_audit(["usan/Hallway-v0"], episodes=1, seed=3)
-    assert audit["order_ok"], audit
