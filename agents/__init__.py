@@ -45,6 +45,7 @@ _EXPORTS: dict[str, str] = {
     "queue_join_point": "usan_gym.agents.social_goals",
     "ContextClassifier": "usan_gym.agents.context_cnn",
     "Sb3Agent": "usan_gym.agents.sb3",
+    "MIXED_ENV_ID": "usan_gym.agents.sb3",
     "load_selector_config": "usan_gym.agents.selector",
 }
 

@@ -10,7 +10,7 @@ from tqdm import tqdm
 
 from usan_gym.cli.common import agent_names, context_env_ids
 from usan_gym.experiments.evaluate import evaluate, format_table
-from usan_gym.experiments.reward_audit import markdown_table, reward_audit, write_audit
+from usan_gym.experiments.reward_audit import AUDIT_AGENTS, markdown_table, reward_audit, write_audit
 from usan_gym.seeds import EVALUATION
 
 
@@ -33,8 +33,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def cmd_reward_audit(args: argparse.Namespace) -> int:
     """Stand still vs drive straight at the goal vs USAN: mean returns under the scenario's reward weights."""
     ids = context_env_ids(args.envs)
-    progress = None if args.json else (lambda it: tqdm(it, total=len(ids) * 3 * args.episodes, desc="episodes",
-                                                        unit="ep"))
+    total = len(ids) * len(AUDIT_AGENTS) * args.episodes
+    progress = None if args.json else (lambda it: tqdm(it, total=total, desc="episodes", unit="ep"))
     audit = reward_audit(ids, args.episodes, args.seed, workers=args.workers, progress=progress)
     files = write_audit(audit, Path(args.out)) if args.out else []
     if args.json:

@@ -90,7 +90,7 @@ def _sb3(algo: str) -> Callable[[gym.Env, int], Agent]:
 
     def factory(env: gym.Env, seed: int) -> Agent:
         # agents.Sb3Agent loads on first use: stable-baselines3 and torch cost about a second to import
-        env_id = env.spec.id if env.spec is not None else "usan/MixedContext-v0"
+        env_id = env.spec.id if env.spec is not None else agents.MIXED_ENV_ID
         return agents.Sb3Agent.pretrained(algo, env_id, seed=seed)
 
     return factory
@@ -126,8 +126,6 @@ DEFAULT_AGENTS: tuple[str, ...] = ("usan", "usan_oracle", "usan_weighted_sum", "
 
 #: The envs the social-goal PPO was trained on (the mixed env's two join scenarios).
 SOCIAL_GOAL_POLICY_ENVS: tuple[str, ...] = ("usan/JoinGroup-v0", "usan/JoinQueue-v0")
-#: The env whose policy stands in for envs without their own.
-MIXED_ENV_ID = "usan/MixedContext-v0"
 
 
 def applies(name: str, env_id: str) -> bool:
@@ -139,7 +137,7 @@ def applies(name: str, env_id: str) -> bool:
     """
     if name in ("ppo", "sac"):
         trained = agents.Sb3Agent.shipped()[name]
-        return env_id in trained or MIXED_ENV_ID in trained
+        return env_id in trained or agents.MIXED_ENV_ID in trained
     if name == "ppo_social_goal":
         return env_id in SOCIAL_GOAL_POLICY_ENVS
     return True
