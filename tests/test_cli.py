@@ -75,6 +75,24 @@ def test_run_rejects_unknown_agent_and_env(capsys: pytest.CaptureFixture[str]) -
         main(["run", "--env", "usan/Nowhere-v0", "--out", "/tmp/x"])
 
 
+def test_env_groups_expand_dedupe_and_name_the_unknown() -> None:
+    import gymnasium as gym
+
+    import usan_gym
+    from usan_gym.cli.common import context_env_ids, env_ids
+
+    claims = list(usan_gym.CLAIM_ENV_IDS)
+    assert claims and not set(claims) & set(usan_gym.ENV_IDS)  # "all" keeps meaning the paper's envs
+    assert all(env_id in gym.registry for env_id in claims)
+    assert env_ids("claims") == claims
+    assert env_ids("usan/Hallway-v0,claims," + claims[0]) == ["usan/Hallway-v0", *claims]  # order kept, no twins
+    assert context_env_ids("study") == list(usan_gym.SCENARIOS) + claims
+    assert context_env_ids(None, default="study") == context_env_ids("study")
+    assert "usan/MixedContext-v0" not in context_env_ids("all")  # the training env only by name
+    with pytest.raises(SystemExit, match=r"unknown env id\(s\) \['claimz'\].*groups"):
+        env_ids("claimz")
+
+
 def test_bench_env_json_keys(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench", "env", "--json", "--seconds", "0.2"]) == 0
     result = json.loads(capsys.readouterr().out)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-from usan_gym.registration import SCENARIOS, register_envs
+from usan_gym.registration import CLAIM_SCENARIOS, SCENARIOS, register_envs
 from usan_gym.types import Context, RobotLimits
 
 if TYPE_CHECKING:
@@ -20,11 +20,13 @@ if TYPE_CHECKING:
 
 __version__ = "0.1.0"
 
-#: Every registered environment id.
+#: The paper's environment ids (every context, the building tour, the mixed-context training env).
 ENV_IDS: tuple[str, ...] = register_envs()
+#: The scenario families of the study's claim test (registered too; see ``registration.CLAIM_SCENARIOS``).
+CLAIM_ENV_IDS: tuple[str, ...] = tuple(CLAIM_SCENARIOS)
 
-__all__ = ["ENV_IDS", "SCENARIOS", "Context", "RobotLimits", "Scenario", "__version__", "agents", "envs",
-           "load_scenario"]
+__all__ = ["CLAIM_ENV_IDS", "ENV_IDS", "SCENARIOS", "Context", "RobotLimits", "Scenario", "__version__", "agents",
+           "envs", "load_scenario"]
 
 #: Subpackages and names loaded on first use: ``agents`` pulls in torch, and the scenario schema pulls in
 #: pydantic (about 0.1 s), neither of which registering the env ids needs.

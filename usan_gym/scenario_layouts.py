@@ -47,6 +47,9 @@ class GalleryLayout(ScenarioModel):
     """Number of artworks on the walls (one is attended)."""
     spectator_distance: NonNegativeRange = Range(1.8, 2.6)
     """Spectator's distance from the attended artwork [m]."""
+    attended_wall: Literal["north", "south"] = "north"
+    """Wall of the attended object: ``north`` (left of the robot's route) or ``south`` (right of it, so
+    that the right half of the room is the viewing line and keeping right drives through the zone)."""
     walkers: IntRange = IntRange(1, 3)
     """Visitors walking about the part of the room south of the route (the crowd knob)."""
     activity_margin: NonNegativeFloat = 0.2
@@ -66,6 +69,9 @@ class VendingLayout(ScenarioModel):
     """Number of vending machines along the wall (one is in use)."""
     user_distance: NonNegativeRange = Range(1.6, 2.2)
     """Machine user's distance from the machine front [m]."""
+    attended_wall: Literal["north", "south"] = "north"
+    """Wall of the attended object: ``north`` (left of the robot's route) or ``south`` (right of it, so
+    that the right half of the room is the viewing line and keeping right drives through the zone)."""
     walkers: IntRange = IntRange(1, 3)
     """People passing the vending area south of the route (the crowd knob)."""
     activity_margin: NonNegativeFloat = 0.2

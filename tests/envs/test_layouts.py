@@ -6,18 +6,20 @@ import pytest
 from usan_gym.envs.builders import build_layout, path_cuts_queue
 from usan_gym.envs.textures import STYLES, generate_texture
 from usan_gym.geometry import point_segment_distance, points_in_polygon, segments_intersect, wrap_angle
-from usan_gym.registration import SCENARIOS
+from usan_gym.registration import CLAIM_SCENARIOS, SCENARIOS
 from usan_gym.scenario import load_scenario
 from usan_gym.types import Context
 
 SEEDS = range(12)
+#: Every shipped scenario: the paper's contexts and the study's claim families.
+ALL_SCENARIOS = sorted([*SCENARIOS.values(), *CLAIM_SCENARIOS.values()])
 
 
 def _layout(name: str, seed: int):
     return build_layout(load_scenario(name), np.random.default_rng(seed))
 
 
-@pytest.mark.parametrize("name", sorted(SCENARIOS.values()))
+@pytest.mark.parametrize("name", ALL_SCENARIOS)
 def test_layout_is_a_function_of_the_seed(name: str) -> None:
     a, b, c = _layout(name, 3), _layout(name, 3), _layout(name, 4)
     assert [x.center for x in a.boxes] == [x.center for x in b.boxes]
@@ -26,7 +28,7 @@ def test_layout_is_a_function_of_the_seed(name: str) -> None:
     assert [x.center for x in a.boxes] != [x.center for x in c.boxes]
 
 
-@pytest.mark.parametrize("name", sorted(SCENARIOS.values()))
+@pytest.mark.parametrize("name", ALL_SCENARIOS)
 def test_start_and_goals_lie_inside_labelled_regions_and_clear_of_obstacles(name: str) -> None:
     for seed in SEEDS:
         layout = _layout(name, seed)
@@ -52,6 +54,8 @@ def test_hallway_ground_truth() -> None:
 @pytest.mark.parametrize(("name", "behaviour", "context"), [
     ("art_gallery", "spectator", Context.ART_GALLERY),
     ("vending_machine", "machine_user", Context.VENDING_MACHINE),
+    ("gallery_viewing_line", "spectator", Context.ART_GALLERY),
+    ("vending_viewing_line", "machine_user", Context.VENDING_MACHINE),
 ])
 def test_straight_path_crosses_the_activity_zone(name: str, behaviour: str, context: Context) -> None:
     for seed in SEEDS:
@@ -61,6 +65,20 @@ def test_straight_path_crosses_the_activity_zone(name: str, behaviour: str, cont
         line = np.linspace(layout.robot_start[:2], layout.waypoints[-1], 200)
         assert points_in_polygon(line, zone.polygon).any(), (name, seed)
         assert layout.context_at(line[100]) is context
+
+
+@pytest.mark.parametrize("name", ["gallery_viewing_line", "vending_viewing_line"])
+def test_viewing_line_families_put_the_zone_on_the_right_and_leave_the_left_free(name: str) -> None:
+    robot_diameter = 0.52
+    for seed in SEEDS:
+        layout = _layout(name, seed)
+        (zone,) = layout.activity_zones
+        person, attended = layout.people[zone.person].position, layout.boxes[zone.box].center
+        y_route = layout.robot_start[1]
+        assert attended[1] < y_route < person[1], (name, seed)  # object right of the route, person left of it
+        assert abs(layout.robot_start[2]) < 1e-9 and layout.waypoints[-1][0] > layout.robot_start[0]
+        left_wall = max(r.polygon[:, 1].max() for r in layout.regions)  # the room's north face
+        assert left_wall - (person[1] + 0.25) > robot_diameter + 0.3, (name, seed)  # the way round on the left
 
 
 def test_join_group_social_goal_is_the_free_slot_facing_the_centre() -> None:

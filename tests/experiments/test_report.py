@@ -80,3 +80,29 @@ def test_report_cli_refuses_an_unknown_agent(tmp_path: Path) -> None:
     proc = subprocess.run([sys.executable, "-m", "usan_gym.cli", "report", "--agents", "nobody", "--out",
                            str(tmp_path)], capture_output=True, text=True)
     assert proc.returncode == 2 and "unknown agent" in proc.stderr
+
+
+def test_the_claim_table_gives_each_context_a_verdict_from_its_own_measure() -> None:
+    from usan_gym.experiments.report import claim_rows, claim_verdict, report_markdown
+
+    def record(env: str, agent: str, seed: int, metrics: dict[str, float]) -> EpisodeRecord:
+        return EpisodeRecord(env, agent, seed, 10, 0.0, "success", {"success": 1.0, **metrics})
+
+    seeds = range(10)
+    records = (
+        # Hallway: right side is higher-better; USAN keeps right, the fixed set does not.
+        [record(ENV, "usan", s, {"right_side_ratio": 1.0}) for s in seeds]
+        + [record(ENV, "usan_fixed_context", s, {"right_side_ratio": 0.1 * s}) for s in seeds]
+        # Gallery: USAN stands in the activity zone longer than all objectives -> "worse".
+        + [record("usan/ArtGallery-v0", "usan", s, {"activity_zone_time": 2.0 + s}) for s in seeds]
+        + [record("usan/ArtGallery-v0", "usan_all_objectives", s, {"activity_zone_time": 0.0}) for s in seeds]
+        # Vending: equal -> no difference shown.
+        + [record("usan/VendingMachine-v0", a, s, {"activity_zone_time": 1.0}) for a in ("usan", "dwa") for s in seeds]
+    )
+    report = build_report(records, {"reference": "usan", "seed": 0, "episodes": 10, "agents": ["usan"]})
+    verdicts = {(r["env"], r["agent"]): r["verdict"] for r in claim_rows(report)}
+    assert verdicts == {(ENV, "usan_fixed_context"): "better", ("usan/ArtGallery-v0", "usan_all_objectives"): "worse",
+                        ("usan/VendingMachine-v0", "dwa"): "no difference shown"}
+    assert "## The claim, per context" in report_markdown(report)
+    assert claim_verdict(None, True) == "no difference shown"
+    assert claim_verdict({"mean_difference": 1.0, "p_value": 0.2, "pairs": 3}, True) == "no difference shown"

@@ -48,11 +48,15 @@ def cmd_reward_audit(args: argparse.Namespace) -> int:
     return 0
 
 
+#: ``--envs`` help of both subcommands.
+ENVS_HELP = "env ids or groups, comma separated: 'all' (the seven context envs), 'claims', 'study' (both)"
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``usan-gym evaluate``."""
     ev = subparsers.add_parser("evaluate", help="USAN vs baselines on every context: tables, CSV, JSON, plots")
     ev.add_argument("--agents", default=None, help="comma separated (default: usan, its ablations and every baseline)")
-    ev.add_argument("--envs", default="all", help="env ids, comma separated, or 'all' (the seven context envs)")
+    ev.add_argument("--envs", default="all", help=ENVS_HELP)
     ev.add_argument("--episodes", type=int, default=2, help="episodes per env and agent")
     ev.add_argument("--seed", type=int, default=EVALUATION.start,
                      help="first episode seed (seeds seed..seed+episodes-1; default: the start of "
@@ -64,7 +68,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ev.set_defaults(func=cmd_evaluate)
 
     ra = subparsers.add_parser("reward-audit", help="returns of standing still, driving at the goal and USAN per env")
-    ra.add_argument("--envs", default="all", help="env ids, comma separated, or 'all' (the seven context envs)")
+    ra.add_argument("--envs", default="all", help=ENVS_HELP)
     ra.add_argument("--episodes", type=int, default=5, help="episodes per env and agent")
     ra.add_argument("--seed", type=int, default=0, help="first episode seed (development seeds)")
     ra.add_argument("--out", default="runs/reward_audit", help="output folder ('' for none)")

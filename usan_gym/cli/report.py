@@ -26,7 +26,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``usan-gym report``."""
     rep = subparsers.add_parser("report", help="the study: intervals and paired tests per env and agent (resumable)")
     rep.add_argument("--agents", default=None, help="comma separated (default: as evaluate)")
-    rep.add_argument("--envs", default="all", help="env ids, comma separated, or 'all' (the seven context envs)")
+    rep.add_argument("--envs", default="study",
+                     help="env ids or groups, comma separated: 'study' (default: the seven context envs and the "
+                          "claim families), 'all' (the context envs), 'claims' (the claim families)")
     rep.add_argument("--episodes", type=int, default=50, help="episodes per env and agent (50 for the study)")
     rep.add_argument("--seed", type=int, default=EVALUATION.start,
                      help="first episode seed (seeds seed..seed+episodes-1; default: the start of "

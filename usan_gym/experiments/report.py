@@ -52,6 +52,24 @@ REPORT_METRICS: tuple[tuple[str, str], ...] = (
 VIOLATION_METRICS: tuple[str, ...] = ("intimate_space_time", "personal_space_time", "activity_zone_time",
                                       "o_space_intrusion_time", "queue_cut")
 
+#: The claim's test (docs/architecture.md "The study"): per env, its context and the violation that context's
+#: objectives exist to avoid, and whether higher is better. USAN is "better" than an agent in a context when
+#: the paired difference on this measure favours USAN with p < :data:`CLAIM_ALPHA`.
+CLAIM_MEASURES: dict[str, tuple[str, str, bool]] = {
+    "usan/Hallway-v0": ("hallway", "right_side_ratio", True),
+    "usan/ArtGallery-v0": ("art gallery", "activity_zone_time", False),
+    "usan/GalleryViewingLine-v0": ("art gallery", "activity_zone_time", False),
+    "usan/VendingMachine-v0": ("vending machine", "activity_zone_time", False),
+    "usan/VendingViewingLine-v0": ("vending machine", "activity_zone_time", False),
+    "usan/JoinGroup-v0": ("O-formation", "o_space_intrusion_time", False),
+    "usan/JoinQueue-v0": ("queue", "queue_cut", False),
+    "usan/Other-v0": ("other", "intimate_space_time", False),
+    "usan/MultiContext-v0": ("building tour", "personal_space_time", False),
+}
+
+#: Significance level of the claim table's verdicts.
+CLAIM_ALPHA = 0.05
+
 #: The agent the paired comparisons are made against.
 REFERENCE_AGENT = "usan"
 
@@ -273,6 +291,57 @@ def _env_section(env_id: str, entry: dict[str, Any], reference: str) -> list[str
     return [*lines, ""]
 
 
+def claim_verdict(comparison: dict[str, Any] | None, higher_is_better: bool, alpha: float = CLAIM_ALPHA) -> str:
+    """"better", "worse" or "no difference shown" for USAN from one paired comparison of the claim's measure.
+
+    Args:
+        comparison: ``{"mean_difference", "p_value", "pairs"}`` of reference - agent, or None when no
+            episode pair had the measure.
+        higher_is_better: Whether a larger value of the measure is the better behaviour.
+        alpha: The significance level.
+    """
+    if comparison is None or not comparison["pairs"] or not comparison["p_value"] < alpha:
+        return "no difference shown"
+    favours_reference = (comparison["mean_difference"] > 0) == higher_is_better
+    return "better" if favours_reference else "worse"
+
+
+def claim_rows(report: dict[str, Any]) -> list[dict[str, Any]]:
+    """One row per (env with a claim measure, agent paired with the reference): measure, difference, p, verdict."""
+    rows = []
+    for env_id, entry in report["envs"].items():
+        if env_id not in CLAIM_MEASURES or "paired" not in entry:
+            continue
+        context, metric, higher = CLAIM_MEASURES[env_id]
+        for agent, comp in entry["paired"].items():
+            measure = comp.get(metric)
+            rows.append({"env": env_id, "context": context, "metric": metric, "agent": agent,
+                         "mean_difference": None if measure is None else measure["mean_difference"],
+                         "p_value": None if measure is None else measure["p_value"],
+                         "pairs": 0 if measure is None else measure["pairs"],
+                         "success_difference": comp["success"]["mean_difference"],
+                         "verdict": claim_verdict(measure, higher)})
+    return rows
+
+
+def _claim_section(report: dict[str, Any], reference: str) -> list[str]:
+    rows = claim_rows(report)
+    if not rows:
+        return []
+    lines = ["## The claim, per context", "",
+             f"Each context's own violation, `{reference}` - agent on the same seeds (Wilcoxon p); `{reference}` is "
+             f"better or worse where p < {CLAIM_ALPHA}, else no difference is shown. Right side: higher is better; "
+             "the others are times [s] or counts, lower is better. Success: difference of success rates.", "",
+             "| env | context | measure | agent | difference | p | pairs | success diff | verdict |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        diff = "-" if r["mean_difference"] is None else f"{r['mean_difference']:+.2f}"
+        p = "-" if r["p_value"] is None else _p_text(r["p_value"])
+        lines.append(f"| {r['env'].removeprefix('usan/')} | {r['context']} | {r['metric']} | {r['agent']} | {diff} "
+                     f"| {p} | {r['pairs']} | {r['success_difference']:+.2f} | {r['verdict']} |")
+    return [*lines, ""]
+
+
 def report_markdown(report: dict[str, Any]) -> str:
     """``report.md``: the configuration, then one section per env (intervals, paired comparisons)."""
     cfg = report["config"]
@@ -281,6 +350,9 @@ def report_markdown(report: dict[str, Any]) -> str:
              f"{cfg['episodes']} episodes per (env, agent), seeds {seeds}; agents {', '.join(cfg['agents'])}.",
              "Rates: 95 % Wilson intervals. Metrics: mean [95 % bootstrap interval] over the episodes where they "
              "apply.", ""]
+    lines += _claim_section(report, cfg.get("reference", REFERENCE_AGENT))
+    lines.append("## Per env")
+    lines.append("")
     for env_id, entry in report["envs"].items():
         lines += _env_section(env_id, entry, cfg.get("reference", REFERENCE_AGENT))
     return "\n".join(lines)
