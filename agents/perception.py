@@ -123,14 +123,21 @@ def activity_zone(object_xy: np.ndarray, person_xy: np.ndarray, geometry: ZoneGe
 
 
 def attended_zones(objects: np.ndarray, people: np.ndarray, geometry: ZoneGeometry) -> tuple[PerceivedZone, ...]:
-    """The zone of every object (K, 2) whose nearest person (P, 2) is within ``attending_distance`` [m]."""
+    """The zone of every object (K, 2) and person (P, 2) that are each other's nearest, within ``attending_distance``.
+
+    One object per person: a spectator attends the nearest artwork, not every artwork within reach (in a
+    narrow room the far wall's artworks are within ``attending_distance`` too, and their zones would close
+    the way round behind the spectator). One person per object: the nearest one's zone covers the others'.
+    """
     if not len(objects) or not len(people):
         return ()
     d = np.linalg.norm(objects[:, None, :] - people[None, :, :], axis=2)  # (objects, people)
-    nearest = np.argmin(d, axis=1)
-    attended = d[np.arange(len(objects)), nearest] <= geometry.attending_distance
-    return tuple(PerceivedZone(activity_zone(objects[i], people[nearest[i]], geometry), objects[i], people[nearest[i]])
-                 for i in np.flatnonzero(attended))
+    nearest_person = np.argmin(d, axis=1)
+    nearest_object = np.argmin(d, axis=0)
+    mutual = nearest_object[nearest_person] == np.arange(len(objects))
+    attended = mutual & (d[np.arange(len(objects)), nearest_person] <= geometry.attending_distance)
+    return tuple(PerceivedZone(activity_zone(objects[i], people[nearest_person[i]], geometry), objects[i],
+                               people[nearest_person[i]]) for i in np.flatnonzero(attended))
 
 
 def largest_group(positions: np.ndarray, thresholds: Thresholds, velocities: np.ndarray | None = None

@@ -82,6 +82,14 @@ def test_only_attended_objects_have_zones() -> None:
     assert attended_zones(objects, people, ZoneGeometry(attending_distance=1.5)) == ()
 
 
+def test_a_person_attends_only_the_nearest_object() -> None:
+    # A spectator 1.3 m from the artwork they view, 2.2 m from one on the far wall of a narrow gallery.
+    objects = np.array([[0.0, -1.3], [0.0, 2.2], [1.5, 2.2]])
+    people = np.array([[0.0, 0.0]])
+    (zone,) = attended_zones(objects, people, ZONES)
+    assert np.array_equal(zone.object_point, objects[0])
+
+
 def test_oracle_percept_takes_the_labels_and_keeps_the_geometry() -> None:
     perception = _perception("oracle")
     ring = 4.0 + 1.0 * np.stack([np.cos([0.0, 2.1, 4.2]), np.sin([0.0, 2.1, 4.2])], axis=1)
