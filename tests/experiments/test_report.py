@@ -103,6 +103,7 @@ def test_the_claim_table_gives_each_context_a_verdict_from_its_own_measure() -> 
     verdicts = {(r["env"], r["agent"]): r["verdict"] for r in claim_rows(report)}
     assert verdicts == {(ENV, "usan_fixed_context"): "better", ("usan/ArtGallery-v0", "usan_all_objectives"): "worse",
                         ("usan/VendingMachine-v0", "dwa"): "no difference shown"}
+    assert {r["success_verdict"] for r in claim_rows(report)} == {"no difference shown"}  # every run succeeded
     assert "## The claim, per context" in report_markdown(report)
     assert claim_verdict(None, True) == "no difference shown"
     assert claim_verdict({"mean_difference": 1.0, "p_value": 0.2, "pairs": 3}, True) == "no difference shown"

@@ -307,7 +307,11 @@ def claim_verdict(comparison: dict[str, Any] | None, higher_is_better: bool, alp
 
 
 def claim_rows(report: dict[str, Any]) -> list[dict[str, Any]]:
-    """One row per (env with a claim measure, agent paired with the reference): measure, difference, p, verdict."""
+    """One row per (env with a claim measure, agent paired with the reference): measure, difference, p, verdict.
+
+    The success rate gets its own verdict (a selection that stalls in a conflict of objectives shows as
+    timeouts, not as a larger violation).
+    """
     rows = []
     for env_id, entry in report["envs"].items():
         if env_id not in CLAIM_MEASURES or "paired" not in entry:
@@ -320,7 +324,9 @@ def claim_rows(report: dict[str, Any]) -> list[dict[str, Any]]:
                          "p_value": None if measure is None else measure["p_value"],
                          "pairs": 0 if measure is None else measure["pairs"],
                          "success_difference": comp["success"]["mean_difference"],
-                         "verdict": claim_verdict(measure, higher)})
+                         "success_p_value": comp["success"]["p_value"],
+                         "verdict": claim_verdict(measure, higher),
+                         "success_verdict": claim_verdict(comp["success"], True)})
     return rows
 
 
@@ -331,14 +337,17 @@ def _claim_section(report: dict[str, Any], reference: str) -> list[str]:
     lines = ["## The claim, per context", "",
              f"Each context's own violation, `{reference}` - agent on the same seeds (Wilcoxon p); `{reference}` is "
              f"better or worse where p < {CLAIM_ALPHA}, else no difference is shown. Right side: higher is better; "
-             "the others are times [s] or counts, lower is better. Success: difference of success rates.", "",
-             "| env | context | measure | agent | difference | p | pairs | success diff | verdict |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "the others are times [s] or counts, lower is better. Success: difference of success rates, its own p "
+             "and verdict.", "",
+             "| env | context | measure | agent | difference | p | pairs | verdict | success diff | p "
+             "| success verdict |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         diff = "-" if r["mean_difference"] is None else f"{r['mean_difference']:+.2f}"
         p = "-" if r["p_value"] is None else _p_text(r["p_value"])
         lines.append(f"| {r['env'].removeprefix('usan/')} | {r['context']} | {r['metric']} | {r['agent']} | {diff} "
-                     f"| {p} | {r['pairs']} | {r['success_difference']:+.2f} | {r['verdict']} |")
+                     f"| {p} | {r['pairs']} | {r['verdict']} | {r['success_difference']:+.2f} "
+                     f"| {_p_text(r['success_p_value'])} | {r['success_verdict']} |")
     return [*lines, ""]
 
 
