@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 import usan_gym  # noqa: F401  (registers the env ids)
-from usan_gym.registration import SCENARIOS
+from usan_gym.registration import CLAIM_SCENARIOS, SCENARIOS
 from usan_gym.scenario import (
     LAYOUT_KINDS,
     HallwayLayout,
@@ -27,7 +27,7 @@ from usan_gym.types import RobotLimits
 
 
 def test_every_registered_scenario_loads() -> None:
-    assert sorted(SCENARIOS.values()) == scenario_names()
+    assert sorted([*SCENARIOS.values(), *CLAIM_SCENARIOS.values()]) == scenario_names()
     for name in scenario_names():
         s = load_scenario(name)
         assert s.name == name
