@@ -87,7 +87,6 @@ def test_env_groups_expand_dedupe_and_name_the_unknown() -> None:
     assert env_ids("claims") == claims
     assert env_ids("usan/Hallway-v0,claims," + claims[0]) == ["usan/Hallway-v0", *claims]  # order kept, no twins
     assert context_env_ids("study") == list(usan_gym.SCENARIOS) + claims
-    assert context_env_ids(None, default="study") == context_env_ids("study")
     assert "usan/MixedContext-v0" not in context_env_ids("all")  # the training env only by name
     with pytest.raises(SystemExit, match=r"unknown env id\(s\) \['claimz'\].*groups"):
         env_ids("claimz")

@@ -51,7 +51,7 @@ class GalleryLayout(ScenarioModel):
     """Wall of the attended object: ``north`` (left of the robot's route) or ``south`` (right of it, so
     that the right half of the room is the viewing line and keeping right drives through the zone)."""
     walkers: IntRange = IntRange(1, 3)
-    """Visitors walking about the part of the room south of the route (the crowd knob)."""
+    """Visitors walking about the part of the room beyond the route, on the spectator's side (the crowd knob)."""
     activity_margin: NonNegativeFloat = 0.2
     """Margin added around the activity zone [m]."""
 
@@ -73,7 +73,7 @@ class VendingLayout(ScenarioModel):
     """Wall of the attended object: ``north`` (left of the robot's route) or ``south`` (right of it, so
     that the right half of the room is the viewing line and keeping right drives through the zone)."""
     walkers: IntRange = IntRange(1, 3)
-    """People passing the vending area south of the route (the crowd knob)."""
+    """People passing the vending area beyond the route, on the machine user's side (the crowd knob)."""
     activity_margin: NonNegativeFloat = 0.2
     """Margin added around the activity zone [m]."""
 

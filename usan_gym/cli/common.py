@@ -30,15 +30,9 @@ def env_ids(value: str | None) -> list[str]:
     return list(dict.fromkeys(ids))
 
 
-def context_env_ids(value: str | None, default: str = "all") -> list[str]:
-    """Like :func:`env_ids`, but "all" means the seven context envs (the mixed-context training env only by name).
-
-    Args:
-        value: The ``--envs`` argument.
-        default: Used when ``value`` is empty: "all" or a group name.
-    """
-    value = value or default
-    return list(SCENARIOS) if value == "all" else env_ids(value)
+def context_env_ids(value: str | None) -> list[str]:
+    """Like :func:`env_ids`, but "all" means the seven context envs (the mixed-context training env only by name)."""
+    return list(SCENARIOS) if value in (None, "", "all") else env_ids(value)
 
 
 def agent_names(value: str | None) -> list[str]:
