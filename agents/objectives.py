@@ -60,6 +60,9 @@ class ObjectiveParams:
         robot_radius: Footprint radius ``r`` [m].
         margin: Extra collision margin [m] (a pose closer than ``r + margin`` to a scan point collides).
         person_radius: Body radius of a person for the predicted-people collision check [m].
+        person_margin: Extra collision margin to a predicted person's body [m] (a pose closer than
+            ``r + person_radius + person_margin`` to a predicted person collides): beyond the scan margin
+            because a tracked position carries the tracker's error.
         people_horizon: Predicted people count as obstacles up to this time [s] (constant-velocity
             predictions get unreliable beyond it; personal space still sees the whole horizon).
         heading_weight: ``k_h`` [m/rad], weight of heading errors against distances.
@@ -79,6 +82,7 @@ class ObjectiveParams:
     robot_radius: float = 0.26
     margin: float = 0.05
     person_radius: float = 0.2
+    person_margin: float = 0.05
     people_horizon: float = 1.7
     heading_weight: float = 0.3
     heading_blend_radius: float = 1.0
@@ -98,7 +102,7 @@ class ObjectiveParams:
                 raise ValueError(f"ObjectiveParams.{name} must be positive, got {getattr(self, name)}")
         if not 0.0 <= self.ps_cutoff < 1.0:
             raise ValueError(f"ObjectiveParams.ps_cutoff must be in [0, 1), got {self.ps_cutoff}")
-        for name in ("margin", "person_radius", "people_horizon", "heading_weight", "ps_speed_gain",
+        for name in ("margin", "person_radius", "person_margin", "people_horizon", "heading_weight", "ps_speed_gain",
                      "o_space_tolerance"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"ObjectiveParams.{name} must be non-negative, got {getattr(self, name)}")
@@ -290,7 +294,7 @@ def collision_mask(rollout: Rollout, scene: Scene, params: ObjectiveParams, incl
     """Trajectories that collide within the horizon, bool (N,).
 
     A trajectory collides when any pose comes closer than ``r + margin`` to a scan point, or (with
-    ``include_people``) closer than ``r + person_radius + margin`` to a person predicted at constant
+    ``include_people``) closer than ``r + person_radius + person_margin`` to a person predicted at constant
     velocity (up to ``people_horizon``). Escape rule: when the current pose already violates a threshold,
     that threshold becomes the current distance minus 1 mm (moving away or along stays allowed, coming
     closer does not).
@@ -310,7 +314,7 @@ def collision_mask(rollout: Rollout, scene: Scene, params: ObjectiveParams, incl
     hit = np.min(per_pose, axis=1) < threshold
     if include_people and len(scene.people_positions):
         now = float(np.min(np.hypot(*scene.people_positions.T)))
-        p_threshold = _escape_threshold(params.robot_radius + params.person_radius + params.margin, now)
+        p_threshold = _escape_threshold(params.robot_radius + params.person_radius + params.person_margin, now)
         d2 = people_sq_distance(rollout, scene)[:, rollout.times <= params.people_horizon + 1e-9]
         if d2.size:
             hit |= np.min(d2, axis=(1, 2)) < np.sign(p_threshold) * p_threshold**2

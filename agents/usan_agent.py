@@ -32,6 +32,7 @@ from usan_gym.types import RobotLimits
 from .context_cnn import ContextClassifier
 from .context_filter import ContextFilter
 from .formation import FormationClassifier
+from .objectives import ObjectiveParams
 from .perception import CONTEXT_SOURCES, Percept, Perception, VisualClassifier
 from .planner import PlanRecord, TrajectoryPlanner
 from .route import Route, RouteStage
@@ -106,7 +107,10 @@ class UsanAgent(BaseAgent):
         self.social_goals = SocialGoals(self.config.thresholds.join_goal_distance, self.config.social_goal_filter)
         self.route = RouteStage(self.config.route, self.config.approach, social_detours=social_detours)
         # No reversing: the laser does not see behind the robot.
-        self.planner = TrajectoryPlanner(self.limits, allow_reverse=False)
+        safety = self.config.planner
+        self.planner = TrajectoryPlanner(self.limits, margin=safety.margin, allow_reverse=False,
+                                         params=ObjectiveParams(person_radius=safety.person_radius,
+                                                                person_margin=safety.person_margin))
         self.reset()
 
     @classmethod

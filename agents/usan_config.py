@@ -4,7 +4,8 @@ One model per section: the objective table (``always``, ``contexts``, ``activity
 ``thresholds`` drive the selection (:mod:`usan_gym.agents.selector`, which also loads the file); the other
 sections hold the tuning constants of one stage each: ``perception``, ``context_filter`` and ``zones`` (perception),
 ``object_tracker`` (object localization), ``social_goal_filter`` (social goals), ``route`` and
-``approach`` (the route stage and the approach to a social goal). Every field states its unit; the
+``approach`` (the route stage and the approach to a social goal), ``planner`` (the local planner's safety
+distances). Every field states its unit; the
 defaults are the shipped values. Validation is :mod:`usan_gym.config`'s (unknown keys, wrong types and
 out-of-range values name the dotted field and the file).
 """
@@ -176,6 +177,20 @@ class ApproachConfig(AgentModel):
     """Control steps of an escape: the social goal's final heading is dropped."""
 
 
+class PlannerSafety(AgentModel):
+    """The local planner's model of a person's body and its collision margin."""
+
+    person_radius: PositiveFloat = 0.25
+    """Body radius of a tracked person for the planner's collision check [m]: a person's body (shoulders,
+    arms), not the legs the laser sees; with a smaller radius the robot plans to within its margin of the
+    legs while its side brushes the body."""
+    person_margin: NonNegativeFloat = 0.1
+    """Gap the planner keeps to a tracked person's body [m], wider than ``margin`` because a track carries
+    the tracker's error (a scan point does not)."""
+    margin: NonNegativeFloat = 0.05
+    """Gap the planner keeps beyond the footprint to scan points [m]."""
+
+
 class UsanConfig(AgentModel):
     """The validated ``usan.yaml``: the objective table and the agent's tuning sections."""
 
@@ -195,6 +210,7 @@ class UsanConfig(AgentModel):
     social_goal_filter: SocialGoalFilterConfig = SocialGoalFilterConfig()
     route: RouteConfig = RouteConfig()
     approach: ApproachConfig = ApproachConfig()
+    planner: PlannerSafety = PlannerSafety()
 
     def context_objectives(self, context: Context) -> tuple[str, ...]:
         """The objectives a context adds."""

@@ -377,8 +377,9 @@ class ReactionConfig(ScenarioModel):
     Spectators and machine users step back from a robot about to touch them and return once it has
     gone; O-formation members make room for a robot that approaches the group's free slot (Kendon's
     newcomer: the circle widens and re-centres towards the newcomer, so the free slot moves out towards
-    the robot). ``step_aside: false`` and ``make_room: false`` give fixed
-    anchors (the former behaviour).
+    the robot); queue members walking up wait for a robot in their way. ``step_aside: false``,
+    ``make_room: false`` and ``queue_yield: false`` give the former behaviour (fixed anchors, members who
+    walk up whatever stands in the way).
     """
 
     step_aside: bool = True
@@ -400,6 +401,9 @@ class ReactionConfig(ScenarioModel):
     the free slot."""
     make_room_speed: PositiveFloat = 0.3
     """Speed of the member that moves most while the group makes room [m/s]."""
+    queue_yield: bool = True
+    """Queue members walking up to their slot wait instead of stepping towards a robot within
+    ``notice_distance`` of their body (people do not walk into a robot standing by the queue)."""
 
 
 class PeopleConfig(ScenarioModel):

@@ -83,3 +83,10 @@ approach:                    # the approach to a social goal (a group's free slo
   stall_speed: 0.05          # [m/s] a control step slower than this towards a social goal is stalled
   stall_steps: 20            # stalled steps in a row that start an escape
   escape_steps: 20           # escape steps: the social goal's final heading is dropped (a plain point)
+planner:                     # the local planner's safety distances (agents/planner.py collision check)
+  person_radius: 0.25        # [m] a tracked person's body (shoulders, arms; the env's body model), not the legs
+  person_margin: 0.1         # [m] gap kept to a tracked person's body: a track carries the tracker's error
+                             # (3 cm + 2 % of the range per axis). Development seeds 700000-700011 (tour 8, JoinGroup
+                             # 10, JoinQueue 12 episodes): body 0.2 m + 5 cm, 15/30 succeed (10 side contacts);
+                             # 0.25 m + 5 cm, 20/30; 0.25 m + 10 cm, 23/30 (1 contact)
+  margin: 0.05               # [m] gap kept beyond the footprint to scan points

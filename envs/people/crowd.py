@@ -205,7 +205,7 @@ class Crowd:
         self._start_arrivals(robot)
         self._step_walkers(complex(*robot), complex(*np.asarray(robot_velocity_xy)[:2]))
         self._finish_arrivals(robot)
-        resting = self._step_queue_members()
+        resting = self._step_queue_members(robot)
         reacting, reaction_velocity = self._reactions.step(
             self._anchor, self.headings, self.active & (self._mode == MODE_STAND), np.asarray(robot_xy),
             np.asarray(robot_velocity_xy), self.dt)
@@ -282,10 +282,12 @@ class Crowd:
             self._face_fallback[i] = np.arctan2(-q.axis[1], -q.axis[0])
             self._assign_slots(q)
 
-    def _step_queue_members(self) -> np.ndarray:
+    def _step_queue_members(self, robot_xy: np.ndarray) -> np.ndarray:
         """Move waiting members towards their slots at :data:`QUEUE_WALK_SPEED`, keeping their order.
 
-        Each member moves ``min(|s - x|, v_q dt)`` straight towards its slot s. Along each queue the axis
+        Each member moves ``min(|s - x|, v_q dt)`` straight towards its slot s, unless (``reactions.queue_yield``)
+        that step brings its body closer to the robot's while their surface distance after it is below
+        ``reactions.notice_distance``: the member then waits this step. Along each queue the axis
         projections ``u_k = (x_k - service_point) . axis`` are then made increasing by at least half a
         spacing: ``u'_k = cummax(u_k - k g) + k g`` with ``g = spacing / 2`` (nobody is moved forward).
 
@@ -300,11 +302,19 @@ class Crowd:
         delta = self._slot[idx] - before
         dist = np.abs(delta)
         step = np.minimum(dist, QUEUE_WALK_SPEED * self.dt)
-        self._za[idx] = before + delta * (step / np.maximum(dist, 1e-12))
+        after = before + delta * (step / np.maximum(dist, 1e-12))
+        reactions = self.config.reactions
+        if reactions.queue_yield:
+            robot = complex(*robot_xy)
+            touch = self.robot_radius + self.config.radius
+            towards = np.abs(after - robot) < np.abs(before - robot)
+            wait = towards & (np.abs(after - robot) - touch < reactions.notice_distance)
+            after = np.where(wait, before, after)
+        self._za[idx] = after
         for q in self._queues:
             self._keep_order(q)
         self._zv[idx] = (self._za[idx] - before) / self.dt
-        resting[idx] = dist <= SLOT_TOLERANCE
+        resting[idx] = (dist <= SLOT_TOLERANCE) | (self._za[idx] == before)
         self._face_service_points(idx)
         return resting
 

@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -208,6 +210,25 @@ def test_people_collision_mask_uses_prediction():
     wait = rollout_of(still([[1.5, 0.0], [1.5, 1.5]], steps=17))
     np.testing.assert_array_equal(collision_mask(wait, scene, P), [True, False])
     np.testing.assert_array_equal(collision_mask(wait, scene, P, include_people=False), [False, False])
+
+
+def test_people_collision_keeps_the_person_margin_beyond_the_body():
+    # a standing person 0.26 + 0.25 + 0.08 m ahead: inside a 0.1 m person margin, outside a 0.05 m one
+    scene = Scene(scan_points=[], goal=[5.0, 0.0], people_positions=[[1.0 + 0.59, 0.0]],
+                  people_velocities=[[0.0, 0.0]])
+    forward = rollout_of(still([[1.0, 0.0]], steps=3))
+    body = replace(P, robot_radius=0.26, person_radius=0.25)
+    assert collision_mask(forward, scene, replace(body, person_margin=0.1)).tolist() == [True]
+    assert collision_mask(forward, scene, replace(body, person_margin=0.05)).tolist() == [False]
+    # the scan margin does not widen it: only person_margin counts for people
+    assert collision_mask(forward, scene, replace(body, margin=0.2, person_margin=0.05)).tolist() == [False]
+
+
+def test_usan_plans_with_the_body_model_and_its_person_margin():
+    from usan_gym.agents import UsanAgent
+
+    params = UsanAgent.pretrained().planner.params
+    assert (params.person_radius, params.person_margin, params.margin) == (0.25, 0.1, 0.05)
 
 
 def cut(g):

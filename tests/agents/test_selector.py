@@ -134,6 +134,9 @@ def test_unknown_selection_mode_is_refused() -> None:
     ({"context_filter": {"dwell_time": 0.0}}, "context_filter.dwell_time", "greater than 0"),
     ({"context_filter": {"evidence_weight": 0.0}}, "context_filter.evidence_weight", "greater than 0"),
     ({"perception": {"smoothing_window": 5}}, "perception.smoothing_window", "unknown key"),
+    ({"planner": {"person_radius": 0.0}}, "planner.person_radius", "greater than 0"),
+    ({"planner": {"person_margin": -0.1}}, "planner.person_margin", "greater than or equal to 0"),
+    ({"planner": {"radius": 0.3}}, "planner.radius", "unknown key"),
 ])
 def test_bad_table_names_field_and_file(patch: dict, field: str, words: str) -> None:
     with pytest.raises(ValueError) as err:
@@ -150,7 +153,8 @@ def test_missing_context() -> None:
 
 def test_shipped_tuning_sections_are_the_models_defaults() -> None:
     config = load_selector_config()
-    for section in ("thresholds", "perception", "zones", "object_tracker", "social_goal_filter", "route", "approach"):
+    for section in ("thresholds", "perception", "zones", "object_tracker", "social_goal_filter", "route", "approach",
+                    "planner"):
         value = getattr(config, section)
         assert value == type(value)(), section
     minimal = selector_config_from_mapping({"contexts": _shipped()["contexts"]}, KNOWN, "minimal.yaml")

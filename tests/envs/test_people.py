@@ -395,6 +395,24 @@ def test_group_does_not_step_into_a_robot_beside_it():
     assert gap >= 0.2 - 1e-9
 
 
+@pytest.mark.parametrize("queue_yield", [True, False])
+def test_queue_members_wait_for_a_robot_in_their_way(queue_yield):
+    # the robot stands beside the line between the head's slot and the second member: walking up, the
+    # second member would pass 0.45 m from its centre (its body 0.06 m inside the robot's)
+    cfg = PeopleConfig(sway_std=0.0, queue_service_time=Range(1.0, 1.0),
+                       reactions=ReactionConfig(queue_yield=queue_yield))
+    crowd = Crowd(queue_layout(), cfg, np.random.default_rng(0), DT)
+    robot = np.array([1.4, -0.45])  # on the side away from where the served head leaves
+    gaps = []
+    run(crowd, 60, robot=robot, each=lambda c: gaps.append(
+        np.min(np.linalg.norm(c.positions[c.active] - robot, axis=1)) - 0.26 - cfg.radius))
+    if queue_yield:
+        assert min(gaps) >= 0.0
+        assert list(crowd.queue_members(0)) != []  # the queue still stands there, waiting
+    else:
+        assert min(gaps) < 0.0
+
+
 def test_reaction_fields_are_validated():
     with pytest.raises(ScenarioError, match="notice_distance"):
         scenario_from_mapping({"people": {"reactions": {"notice_distance": -1.0}}}, "bad.yaml")
