@@ -13,7 +13,7 @@ from usan_gym.scenario import PeopleConfig, RobotConfig
 
 from .forces import ObstacleField, as_complex, driving_acceleration, obstacle_repulsion, pair_repulsion
 from .queues import QueueState, leave_waypoints
-from .reactions import Reactions
+from .reactions import Reactions, steps_towards_robot
 
 #: The robot's body radius the walkers keep clear of when no scenario gives one: the schema's default [m].
 DEFAULT_ROBOT_RADIUS: float = RobotConfig().radius
@@ -306,9 +306,8 @@ class Crowd:
         reactions = self.config.reactions
         if reactions.queue_yield:
             robot = complex(*robot_xy)
-            touch = self.robot_radius + self.config.radius
-            towards = np.abs(after - robot) < np.abs(before - robot)
-            wait = towards & (np.abs(after - robot) - touch < reactions.notice_distance)
+            wait = steps_towards_robot(np.abs(before - robot), np.abs(after - robot),
+                                       self.robot_radius + self.config.radius, reactions.notice_distance)
             after = np.where(wait, before, after)
         self._za[idx] = after
         for q in self._queues:

@@ -35,6 +35,16 @@ CLOSING_SPEED: float = 0.05
 RECENTRE: float = 0.5
 
 
+def steps_towards_robot(now: np.ndarray, then: np.ndarray, touch: float, notice_distance: float) -> np.ndarray:
+    """(M,) bool: the steps that bring a body closer to the robot while within ``notice_distance`` of it.
+
+    The one rule by which reacting people hold still for the robot (a group making room, a queue member
+    walking up): the step takes the centre distance from ``now`` to ``then`` (M,) [m] and the body surfaces,
+    ``touch`` = robot radius + person radius [m] apart at contact, end closer than ``notice_distance`` [m].
+    """
+    return (then < now) & (then - touch < notice_distance)
+
+
 class Reactions:
     """The reacting standing people of one episode; :meth:`step` moves their anchors each period.
 
@@ -188,9 +198,8 @@ class Reactions:
     def _towards_robot(self, current: np.ndarray, target: np.ndarray, robot_xy: np.ndarray) -> np.ndarray:
         """(M,) bool: the step current -> target brings a body closer to a robot within ``notice_distance``."""
         xy = np.asarray(robot_xy, dtype=np.float64)[:2]
-        now = np.hypot(*(current - xy).T)
-        then = np.hypot(*(target - xy).T)
-        return (then < now) & (then - self._touch < self.config.notice_distance)
+        return steps_towards_robot(np.hypot(*(current - xy).T), np.hypot(*(target - xy).T), self._touch,
+                                   self.config.notice_distance)
 
     def _update_geometry(self, k: int) -> None:
         """Group ``k``'s centre, radius, O-space radius and free slot at its current progress."""
