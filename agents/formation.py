@@ -218,6 +218,14 @@ def features_of(samples: list[np.ndarray]) -> np.ndarray:
     return np.array([formation_features(s) for s in samples], dtype=np.float64).reshape(-1, 2)
 
 
+def leave_one_out(points: np.ndarray) -> np.ndarray:
+    """(n, n - 1, 2) subsets of n positions, subset i without point i (in the original order)."""
+    pts = _as_points(points)
+    n = len(pts)
+    keep = ~np.eye(n, dtype=bool)
+    return np.broadcast_to(pts, (n, n, 2))[keep].reshape(n, n - 1, 2)
+
+
 # ---------------------------------------------------------------------------------------- Platt
 
 
@@ -507,3 +515,40 @@ class FormationClassifier:
         """The shipped model ``usan_gym/agents/models/formation_svm.json`` (see formation_svm.md)."""
         resource = resources.files(MODEL_PACKAGE).joinpath(MODEL_FILE)
         return cls.loads(resource.read_text(encoding="utf-8"), f"{MODEL_PACKAGE}/{MODEL_FILE}")
+
+
+def queue_core(classifier: FormationClassifier, points: np.ndarray, confidence: float, max_outliers: int = 1,
+               min_size: int = 3) -> np.ndarray | None:
+    """The queue inside a cluster that also holds a few other people, or None.
+
+    Single linkage puts everyone within the link distance of a queue member into the queue's cluster: a
+    passer-by slowing down beside the line, a served person walking off, a newcomer stopping behind the
+    tail. One such person off the line turns the cluster's convex hull from a sliver into a triangle,
+    and the SVM, which reads mainly the circularity, calls it an O-formation. An O-formation stays one
+    whatever member is left out (its remaining members still span an arc), so the robust reading is: if
+    the whole cluster is not a confident queue, drop ``k = 1 .. max_outliers`` people greedily, each time
+    the one whose removal gives the most confident queue, and accept the first subset of at least
+    ``min_size`` people that the SVM calls a queue with at least ``confidence``.
+
+    Args:
+        classifier: The formation SVM.
+        points: (n, 2) positions of one cluster [m].
+        confidence: Calibrated queue probability the subset needs, in (0, 1].
+        max_outliers: Most people dropped, >= 0.
+        min_size: Fewest people a queue keeps, >= 2.
+
+    Returns:
+        The queue's (m, 2) positions (in the input order), or None: no queue with at most
+        ``max_outliers`` people removed.
+    """
+    pts = _as_points(points)
+    for _ in range(max_outliers):
+        if len(pts) - 1 < min_size:
+            return None
+        subsets = leave_one_out(pts)
+        p_queue = classifier.proba_from_features(features_of(list(subsets)))[:, 1]
+        best = int(np.argmax(p_queue))
+        pts = subsets[best]
+        if p_queue[best] >= confidence:
+            return pts
+    return None

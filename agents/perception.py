@@ -23,7 +23,7 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 
 from usan_gym.agent import SensorSpec
-from usan_gym.agents.formation import FormationClassifier, group_people
+from usan_gym.agents.formation import FormationClassifier, group_people, queue_core
 from usan_gym.agents.localization import ObjectTracker, integrate_odometry
 from usan_gym.agents.scene import PerceivedGroup, scan_to_points
 from usan_gym.agents.social_goals import group_circle
@@ -158,14 +158,24 @@ def perceived_group(positions: np.ndarray, thresholds: Thresholds, formation: Fo
     """The largest sensed group's context by the formation SVM, its members and the SVM's confidence.
 
     The context is None (no group, or the SVM below ``formation_confidence``); the members are None
-    without a group of ``min_group_size``. USAN's perception and the planner baselines' join goal
-    (:class:`usan_gym.agents.dwa.JoinGoal`) both use it; ``velocities`` leave walkers out
+    without a group of ``min_group_size``. A cluster that is no confident queue but holds one once up to
+    ``thresholds.queue_outliers`` people are left out (:func:`~usan_gym.agents.formation.queue_core`; the
+    queue keeps at least ``min_group_size + 1`` people) is that queue, and its members are the queue's.
+    USAN's perception and the planner baselines' join goal (:class:`usan_gym.agents.dwa.JoinGoal`) both
+    use it; ``velocities`` leave walkers out
     (:func:`largest_group`).
     """
     members = largest_group(positions, thresholds, velocities)
     if members is None:
         return None, None, 0.0
     label, confidence = formation.decision(members)
+    if Context(label) is not Context.QUEUE or confidence < thresholds.formation_confidence:
+        # The core keeps one more person than a group needs: three of any four people can look like a line
+        # (development seeds: 4-person O-formations read as 3-person queues and the robot left its slot).
+        core = queue_core(formation, members, thresholds.formation_confidence, thresholds.queue_outliers,
+                          thresholds.min_group_size + 1)
+        if core is not None:  # a queue with a passer-by linked into its cluster
+            return Context.QUEUE, core, formation.predict_proba(core)["queue"]
     if confidence < thresholds.formation_confidence:
         return None, members, confidence
     return Context(label), members, confidence

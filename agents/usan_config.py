@@ -49,6 +49,9 @@ class Thresholds(AgentModel):
     """Tracked people faster than this are walkers, left out of groups [m/s]."""
     join_goal_distance: PositiveFloat = 2.0
     """A group / queue whose centre / nearest member lies within this of the goal is joined [m]."""
+    queue_outliers: NonNegativeInt = 1
+    """People a queue's cluster may hold beyond the queue (a passer-by, a served person walking off): 0 classifies
+    the whole cluster only (:func:`usan_gym.agents.formation.queue_core`)."""
 
 
 class PerceptionRates(AgentModel):

@@ -13,7 +13,9 @@ from usan_gym.agents.formation import (
     features_of,
     fit_platt,
     group_people,
+    leave_one_out,
     linearity,
+    queue_core,
 )
 from usan_gym.datasets.formations import generate_formations, stratified_split
 
@@ -207,6 +209,35 @@ def test_pretrained_predicts_queue_and_circle():
     assert meta["metrics"]["test"]["accuracy"] >= 0.99 and meta["samples"] >= 341
     with pytest.raises(ValueError):
         clf.predict(np.zeros((1, 2)))
+
+
+def test_leave_one_out_drops_each_point_once():
+    points = line(4) + np.array([0.0, 1.0])
+    subsets = leave_one_out(points)
+    assert subsets.shape == (4, 3, 2)
+    for i, subset in enumerate(subsets):
+        np.testing.assert_array_equal(subset, np.delete(points, i, axis=0))
+
+
+def test_queue_core_finds_a_queue_behind_one_passer_by():
+    clf = FormationClassifier.pretrained()
+    queue = transform(line(5, 1.1), 0.7, (3.0, -1.0))
+    passer_by = queue[2] + 1.4 * np.array([-np.sin(0.7), np.cos(0.7)])  # 1.4 m beside the middle member
+    cluster = np.insert(queue, 3, passer_by, axis=0)
+    assert clf.predict(cluster) == "o_formation"  # the whole cluster reads as a circle
+    core = queue_core(clf, cluster, confidence=0.7)
+    np.testing.assert_allclose(core, queue)
+    assert queue_core(clf, cluster, confidence=0.7, max_outliers=0) is None
+
+
+@pytest.mark.parametrize("members", [3, 4, 5, 6])
+def test_queue_core_leaves_o_formations_alone(members):
+    clf = FormationClassifier.pretrained()
+    rng = np.random.default_rng(members)
+    slots = members + 1  # one free slot, as a group the robot may join
+    angles = np.arange(members) * 2 * np.pi / slots
+    circle = 1.2 * np.stack([np.cos(angles), np.sin(angles)], axis=1) + rng.normal(0, 0.05, (members, 2))
+    assert queue_core(clf, circle, confidence=0.7, max_outliers=2) is None
 
 
 def test_platt_is_finite_on_separable_data():

@@ -12,6 +12,7 @@ from usan_gym.agents.perception import (
     activity_zone,
     attended_zones,
     goal_point,
+    perceived_group,
     tracked_people,
 )
 from usan_gym.agents.selector import load_selector_config
@@ -133,6 +134,17 @@ def test_perceived_group_needs_a_confident_svm() -> None:
     assert percept.group_context is Context.QUEUE and percept.group_confidence >= CONFIG.thresholds.formation_confidence
     assert percept.o_space is None
     np.testing.assert_allclose(percept.group_members, line, atol=1e-6)
+
+
+def test_a_passer_by_linked_into_a_queue_does_not_hide_it() -> None:
+    queue = np.stack([np.linspace(2.0, 6.4, 5), np.full(5, 1.0)], axis=1)  # 5 people 1.1 m apart
+    cluster = np.vstack([queue, [[4.2, 2.4]]])  # a passer-by 1.4 m beside the middle one
+    whole = CONFIG.model_copy(update={"thresholds": CONFIG.thresholds.model_copy(update={"queue_outliers": 0})})
+    formation = FormationClassifier.pretrained()
+    assert perceived_group(cluster, whole.thresholds, formation)[0] is not Context.QUEUE
+    group, members, confidence = perceived_group(cluster, CONFIG.thresholds, formation)
+    assert group is Context.QUEUE and confidence >= CONFIG.thresholds.formation_confidence
+    np.testing.assert_allclose(members, queue)
 
 
 def test_bad_perception_options() -> None:
