@@ -289,6 +289,13 @@ def _escape_threshold(threshold: float, current: float) -> float:
     return min(threshold, current - 1e-3)
 
 
+#: [m] Inside a person's threshold, a trajectory must end at least this much farther from them than now.
+#: Keeping the distance is not enough: each step's "now" carries the tracker's noise (several cm), and
+#: trajectories that keep a noisy distance let the robot creep into a standing person (development seeds:
+#: the robot held 0.52-0.59 m from a group member for 6 s and touched them).
+PERSON_ESCAPE_GAIN: float = 0.02
+
+
 def collision_mask(rollout: Rollout, scene: Scene, params: ObjectiveParams, include_people: bool = True,
                    clearance: tuple[np.ndarray, float] | None = None) -> np.ndarray:
     """Trajectories that collide within the horizon, bool (N,).
@@ -297,7 +304,8 @@ def collision_mask(rollout: Rollout, scene: Scene, params: ObjectiveParams, incl
     ``include_people``) closer than ``r + person_radius + person_margin`` to a person predicted at constant
     velocity (up to ``people_horizon``). Escape rule: when the current pose already violates a threshold,
     that threshold becomes the current distance minus 1 mm (moving away or along stays allowed, coming
-    closer does not).
+    closer does not); for people, whose tracked distance is noisy, a trajectory must also end at least
+    :data:`PERSON_ESCAPE_GAIN` farther from the nearest person than now (only moving away is allowed).
 
     Args:
         rollout: The trajectories.
@@ -313,11 +321,16 @@ def collision_mask(rollout: Rollout, scene: Scene, params: ObjectiveParams, incl
     threshold = _escape_threshold(params.robot_radius + params.margin, current)
     hit = np.min(per_pose, axis=1) < threshold
     if include_people and len(scene.people_positions):
-        now = float(np.min(np.hypot(*scene.people_positions.T)))
-        p_threshold = _escape_threshold(params.robot_radius + params.person_radius + params.person_margin, now)
+        distances = np.hypot(*scene.people_positions.T)
+        nearest = int(np.argmin(distances))
+        now = float(distances[nearest])
+        base = params.robot_radius + params.person_radius + params.person_margin
+        p_threshold = _escape_threshold(base, now)
         d2 = people_sq_distance(rollout, scene)[:, rollout.times <= params.people_horizon + 1e-9]
         if d2.size:
             hit |= np.min(d2, axis=(1, 2)) < np.sign(p_threshold) * p_threshold**2
+        if now < base:  # inside the threshold: only moving away from that person is allowed
+            hit |= np.hypot(*(rollout.end[:, :2] - scene.people_positions[nearest]).T) < now + PERSON_ESCAPE_GAIN
     return hit
 
 

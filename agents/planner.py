@@ -262,16 +262,29 @@ class TrajectoryPlanner:
         return int(tied[order[0]])
 
     def _fallback(self, scene: Scene, rollout: Rollout, v0: float, w0: float) -> tuple[float, float]:
-        """Stop (reachable v nearest 0) and turn towards the target if that arc is free, else brake."""
+        """Stop (reachable v nearest 0) and turn if that arc is free, else brake.
+
+        The turn faces the target, or, when the robot already is inside a person's collision threshold,
+        away from the nearest person, so that the next cycle can drive clear (only moving away is
+        allowed there, :func:`~usan_gym.agents.objectives.collision_mask`). A turn on the spot cannot
+        touch a person (the footprint is a disc), so people are checked only while the robot still rolls.
+        """
         v_lo, v_hi, w_lo, w_hi = self.limits.dynamic_window(v0, w0)
         v = float(np.clip(0.0, v_lo, v_hi))  # braking is always allowed, whatever allow_reverse says
         target, _ = navigation_target(scene)
         bearing = float(np.arctan2(target[1], target[0])) if np.hypot(*target) > 1e-9 else 0.0
+        people = scene.people_positions
+        if self.predict_people and len(people):
+            distances = np.hypot(*people.T)
+            p = self.params
+            if distances.min() < p.robot_radius + p.person_radius + p.person_margin:
+                nearest = people[int(np.argmin(distances))]
+                bearing = float(np.arctan2(-nearest[1], -nearest[0]))
         turn = float(np.clip(np.clip(bearing / self.limits.dt, -self.limits.omega_max, self.limits.omega_max),
                              w_lo, w_hi))
         brake = float(np.clip(0.0, w_lo, w_hi))
         candidates = np.array([[v, turn], [v, brake]])
-        free = ~collision_mask(self.rollout(candidates), scene, self.params, self.predict_people)
+        free = ~collision_mask(self.rollout(candidates), scene, self.params, self.predict_people and abs(v) > 1e-9)
         return (v, turn) if free[0] and turn != brake else (v, brake)
 
     def _record(self, v: float, omega: float, index: int, rollout: Rollout, names: tuple[str, ...],

@@ -21,6 +21,7 @@ passes through :meth:`UsanAgent.observe_info` (the ablation); the geometry still
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Mapping
 from typing import Any
 
@@ -38,7 +39,7 @@ from .planner import PlanRecord, TrajectoryPlanner
 from .route import Route, RouteStage
 from .scene import Scene, estimate_corridor
 from .selector import ObjectiveSelector, Selection, load_selector_config
-from .social_goals import SocialGoals
+from .social_goals import SocialGoal, SocialGoals
 from .usan_config import UsanConfig
 
 #: The planner's ranking methods: PaCcET (USAN) or the weighted sum (an ablation).
@@ -151,15 +152,32 @@ class UsanAgent(BaseAgent):
             if key not in observation:
                 raise ValueError(f"UsanAgent needs the '{key}' observation (got {sorted(observation)})")
         percept = self.perception.perceive(observation, self._info)
-        social = self.social_goals.update(percept.group_context, percept.group_members, percept.goal, percept.odom)
-        selection = self.selector.select(percept.visual_context, percept.visual_confidence, percept.group_context,
-                                         has_social_goal=social.pose is not None, has_activity_zone=bool(percept.zones))
+        selection, social = self._select(percept)
         route = self.route.plan(percept, social.pose, selection.objectives)
         scene = build_scene(percept, route, selection.objectives)
         action, plan = self._act(scene, np.asarray(observation["velocity"], dtype=np.float64), selection, social.pose)
         self._last = self._trace(percept, selection, plan)
         self._step += 1
         return action, state
+
+    def _select(self, percept: Percept) -> tuple[Selection, SocialGoal]:
+        """The selection stage, then the social goal of the group context *as selected*.
+
+        Joining is an objective like the others (``social_goal``, in the queue and O-formation rows): the
+        join goal is computed only when the selection has it on, and from the group context the selection
+        used. With the paper's selection that is the perceived group; in the ablations it is what they
+        select: one fixed set or goal-path-obstacle only never join, a shuffled context joins a queue as
+        if it were a circle (and the reverse), as a robot with those objectives would.
+        """
+        select = functools.partial(self.selector.select, percept.visual_context, percept.visual_confidence,
+                                   percept.group_context, has_activity_zone=bool(percept.zones))
+        selection = select(has_social_goal=True)
+        joining = "social_goal" in selection.objectives
+        social = self.social_goals.update(selection.group_context if joining else None, percept.group_members,
+                                          percept.goal, percept.odom)
+        if social.pose is None and joining:
+            selection = select(has_social_goal=False)
+        return selection, social
 
     def _act(self, scene: Scene, velocity: np.ndarray, selection: Selection, social: np.ndarray | None
              ) -> tuple[np.ndarray, PlanRecord | None]:

@@ -6,7 +6,7 @@ import pytest
 
 from usan_gym.agent import SensorSpec
 from usan_gym.agents.dwa import DWA_OBJECTIVES, DWA_WEIGHTS
-from usan_gym.agents.objectives import OBJECTIVES
+from usan_gym.agents.objectives import OBJECTIVES, PERSON_ESCAPE_GAIN, ObjectiveParams
 from usan_gym.agents.planner import PlanRecord, TrajectoryPlanner, rollout_arcs
 from usan_gym.agents.scene import Scene, scan_to_points
 from usan_gym.geometry import scan_angles
@@ -97,12 +97,28 @@ def test_no_valid_sample_gives_safe_fallback():
     assert rec.v <= 0.05 + 1e-12 or not rec.fallback
 
 
+def test_inside_a_persons_threshold_only_moving_away_is_allowed():
+    params = ObjectiveParams(person_radius=0.25, person_margin=0.1)  # the USAN agent's: r + 0.35 = 0.61 m
+    planner = TrajectoryPlanner(LIMITS, predict_people=True, allow_reverse=False, params=params)
+    person = np.array([0.45, -0.25])  # 0.51 m away, ahead right: inside the threshold
+    scene = Scene(scan_points=[], goal=[3.0, -1.5], people_positions=[person], people_velocities=[[0.0, 0.0]])
+    rec = planner.plan(scene, (0.1, 0.0), ("goal",))
+    now = np.hypot(*person)
+    ends = rec.trajectories[rec.valid, -1, :2]
+    assert np.all(np.hypot(*(ends - person).T) >= now + PERSON_ESCAPE_GAIN)  # every valid sample moves away
+    if rec.fallback:  # nothing moves away yet: it stops and turns away from the person (to its left)
+        assert rec.omega > 0.0
+    else:
+        assert np.hypot(*(rec.trajectories[rec.index, -1, :2] - person)) > now
+
+
 def test_fallback_with_predicted_person():
     planner = TrajectoryPlanner(LIMITS, predict_people=True)
     # a person running into the robot from behind: every sample, even standing, is predicted to collide
     scene = Scene(scan_points=[], goal=[0.0, 3.0], people_positions=[[-1.0, 0.0]], people_velocities=[[2.0, 0.0]])
     rec = planner.plan(scene, (0.0, 0.0), ("goal",))
-    assert rec.fallback and rec.v == 0.0 and rec.omega == 0.0  # turning in place is not free either: brake
+    # it stops and turns towards the goal: a turn on the spot cannot touch anyone (the footprint is a disc)
+    assert rec.fallback and rec.v == 0.0 and rec.omega > 0.0
     # a person far behind: samples are valid again
     scene = Scene(scan_points=[], goal=[0.0, 3.0], people_positions=[[-3.0, 0.0]], people_velocities=[[0.5, 0.0]])
     assert not planner.plan(scene, (0.0, 0.0), ("goal",)).fallback

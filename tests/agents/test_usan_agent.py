@@ -13,6 +13,7 @@ from usan_gym.agents import DwaAgent, UsanAgent
 from usan_gym.agents.perception import Percept
 from usan_gym.agents.route import Route
 from usan_gym.agents.scene import PerceivedGroup
+from usan_gym.agents.social_goals import group_join_pose, queue_join_point
 from usan_gym.agents.usan_agent import build_scene
 from usan_gym.experiments.runner import make_agent, run_episode
 from usan_gym.types import Context
@@ -99,6 +100,29 @@ def test_bad_agent_options() -> None:
         UsanAgent(context_source="oracle", method="vote")
     with pytest.raises(ValueError, match="selection mode"):
         UsanAgent(context_source="oracle", selection="vote")
+
+
+def _group_percept(members: np.ndarray, goal: np.ndarray) -> Percept:
+    return Percept(scan_points=np.zeros((0, 2)), goal=goal, people=members, velocities=np.zeros_like(members),
+                   visual_context=Context.OTHER, visual_confidence=1.0, probs=np.eye(4)[2],
+                   group_context=Context.O_FORMATION, group_members=members, group_confidence=1.0,
+                   o_space=PerceivedGroup(goal, 1.2), zones=(), odom=np.zeros(3))
+
+
+@pytest.mark.parametrize("selection", ["context", "all_objectives", "fixed", "no_social", "shuffled"])
+def test_the_social_goal_is_pursued_only_as_selected(selection: str) -> None:
+    angles = np.radians([30.0, 150.0, 270.0])
+    center = np.array([4.0, 0.0])
+    members = center + 1.2 * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    agent = UsanAgent(context_source="oracle", selection=selection)
+    chosen, social = agent._select(_group_percept(members, center))
+    if selection in ("fixed", "no_social"):  # neither set has social_goal: no join goal at all
+        assert social.pose is None and "social_goal" not in chosen.objectives
+        return
+    assert "social_goal" in chosen.objectives
+    expected = (queue_join_point(members, center) if selection == "shuffled"  # the circle read as a queue
+                else group_join_pose(members))
+    np.testing.assert_allclose(social.estimate, expected, atol=1e-9)
 
 
 @pytest.mark.parametrize("agent_name", ["usan_no_social", "usan_fixed_context", "usan_shuffled_context",
