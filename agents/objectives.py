@@ -296,6 +296,19 @@ def _escape_threshold(threshold: float, current: float) -> float:
 PERSON_ESCAPE_GAIN: float = 0.02
 
 
+def person_inside_threshold(scene: Scene, params: ObjectiveParams) -> int | None:
+    """The nearest person's index when the robot already is inside their collision threshold, else None.
+
+    The threshold is ``r + person_radius + person_margin``: the escape rule's case, shared by
+    :func:`collision_mask` and the planner's fallback.
+    """
+    if not len(scene.people_positions):
+        return None
+    distances = np.hypot(*scene.people_positions.T)
+    nearest = int(np.argmin(distances))
+    return nearest if distances[nearest] < params.robot_radius + params.person_radius + params.person_margin else None
+
+
 def collision_mask(rollout: Rollout, scene: Scene, params: ObjectiveParams, include_people: bool = True,
                    clearance: tuple[np.ndarray, float] | None = None) -> np.ndarray:
     """Trajectories that collide within the horizon, bool (N,).
@@ -321,16 +334,14 @@ def collision_mask(rollout: Rollout, scene: Scene, params: ObjectiveParams, incl
     threshold = _escape_threshold(params.robot_radius + params.margin, current)
     hit = np.min(per_pose, axis=1) < threshold
     if include_people and len(scene.people_positions):
-        distances = np.hypot(*scene.people_positions.T)
-        nearest = int(np.argmin(distances))
-        now = float(distances[nearest])
-        base = params.robot_radius + params.person_radius + params.person_margin
-        p_threshold = _escape_threshold(base, now)
+        now = float(np.min(np.hypot(*scene.people_positions.T)))
+        p_threshold = _escape_threshold(params.robot_radius + params.person_radius + params.person_margin, now)
         d2 = people_sq_distance(rollout, scene)[:, rollout.times <= params.people_horizon + 1e-9]
         if d2.size:
             hit |= np.min(d2, axis=(1, 2)) < np.sign(p_threshold) * p_threshold**2
-        if now < base:  # inside the threshold: only moving away from that person is allowed
-            hit |= np.hypot(*(rollout.end[:, :2] - scene.people_positions[nearest]).T) < now + PERSON_ESCAPE_GAIN
+        inside = person_inside_threshold(scene, params)
+        if inside is not None:  # only moving away from that person is allowed
+            hit |= np.hypot(*(rollout.end[:, :2] - scene.people_positions[inside]).T) < now + PERSON_ESCAPE_GAIN
     return hit
 
 

@@ -40,6 +40,7 @@ from usan_gym.agents.objectives import (
     collision_mask,
     navigation_target,
     obstacle_cost_from_clearance,
+    person_inside_threshold,
     scan_clearance,
     validate_objective_names,
 )
@@ -273,13 +274,10 @@ class TrajectoryPlanner:
         v = float(np.clip(0.0, v_lo, v_hi))  # braking is always allowed, whatever allow_reverse says
         target, _ = navigation_target(scene)
         bearing = float(np.arctan2(target[1], target[0])) if np.hypot(*target) > 1e-9 else 0.0
-        people = scene.people_positions
-        if self.predict_people and len(people):
-            distances = np.hypot(*people.T)
-            p = self.params
-            if distances.min() < p.robot_radius + p.person_radius + p.person_margin:
-                nearest = people[int(np.argmin(distances))]
-                bearing = float(np.arctan2(-nearest[1], -nearest[0]))
+        inside = person_inside_threshold(scene, self.params) if self.predict_people else None
+        if inside is not None:
+            nearest = scene.people_positions[inside]
+            bearing = float(np.arctan2(-nearest[1], -nearest[0]))
         turn = float(np.clip(np.clip(bearing / self.limits.dt, -self.limits.omega_max, self.limits.omega_max),
                              w_lo, w_hi))
         brake = float(np.clip(0.0, w_lo, w_hi))
