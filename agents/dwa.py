@@ -20,7 +20,7 @@ import numpy as np
 from usan_gym.agent import BaseAgent, SensorSpec
 from usan_gym.agents.formation import FormationClassifier
 from usan_gym.agents.localization import integrate_odometry
-from usan_gym.agents.perception import goal_point, perceived_group, tracked_people
+from usan_gym.agents.perception import GroupMemory, goal_point
 from usan_gym.agents.planner import TrajectoryPlanner
 from usan_gym.agents.scene import Scene, scan_to_points
 from usan_gym.agents.selector import load_selector_config
@@ -57,10 +57,12 @@ class JoinGoal:
         config = config or load_selector_config()
         self.thresholds = config.thresholds
         self.formation = formation or FormationClassifier.pretrained()
+        self.groups = GroupMemory(config.thresholds, self.formation)
         self.goals = SocialGoals(config.thresholds.join_goal_distance, config.social_goal_filter)
 
     def reset(self) -> None:
-        """Forget the held goal (a new episode)."""
+        """Forget the held goal and the remembered group (a new episode)."""
+        self.groups.reset()
         self.goals.reset()
 
     def pose(self, observation: Mapping[str, np.ndarray], odom: np.ndarray) -> np.ndarray | None:
@@ -70,8 +72,7 @@ class JoinGoal:
             observation: This step's observation.
             odom: The odometry pose (3,) x [m], y [m], yaw [rad] (the held goal lives in its frame).
         """
-        people, velocities = tracked_people(observation)
-        group, members, _ = perceived_group(people, self.thresholds, self.formation, velocities)
+        group, members, _ = self.groups.perceive(observation)
         return self.goals.update(group, members, goal_point(observation["goal"]), odom).pose
 
     def __call__(self, observation: Mapping[str, np.ndarray], odom: np.ndarray) -> np.ndarray:

@@ -70,7 +70,8 @@ def _as_points(points: Any, name: str = "points") -> np.ndarray:
 # ------------------------------------------------------------------------------------- grouping
 
 
-def group_people(positions: np.ndarray, link_distance: float = LINK_DISTANCE) -> list[np.ndarray]:
+def group_people(positions: np.ndarray, link_distance: float = LINK_DISTANCE,
+                 links: np.ndarray | None = None) -> list[np.ndarray]:
     """Groups of tracked people by single linkage.
 
     Two people are linked when ``|p_i - p_j| <= link_distance``; a group is a connected component of
@@ -80,13 +81,14 @@ def group_people(positions: np.ndarray, link_distance: float = LINK_DISTANCE) ->
     Args:
         positions: (P, 2) people positions [m], any frame.
         link_distance: Largest distance between linked neighbours [m], > 0.
+        links: Optional (P, P) bool: pairs linked whatever their distance (a remembered group's members).
 
     Returns:
         One int array of row indices into ``positions`` per group (singletons included), each sorted,
         groups ordered by their smallest index. Empty list for P = 0.
 
     Raises:
-        ValueError: Wrong shape, NaN/inf, or a non-positive ``link_distance``.
+        ValueError: Wrong shape, NaN/inf, a non-positive ``link_distance`` or ``links`` of another shape.
     """
     # lazy: scipy's submodules cost ~0.2 s to import; loaded on first use
     from scipy.sparse.csgraph import connected_components
@@ -97,7 +99,12 @@ def group_people(positions: np.ndarray, link_distance: float = LINK_DISTANCE) ->
     if len(pts) == 0:
         return []
     distance = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1)
-    _, labels = connected_components(distance <= link_distance, directed=False)
+    adjacency = distance <= link_distance
+    if links is not None:
+        if np.shape(links) != adjacency.shape:
+            raise ValueError(f"links must have shape {adjacency.shape}, got {np.shape(links)}")
+        adjacency |= np.asarray(links, dtype=bool)
+    _, labels = connected_components(adjacency, directed=False)
     # Relabel by first occurrence so that groups come out ordered by their smallest member index.
     _, first = np.unique(labels, return_index=True)
     order = np.argsort(first)

@@ -140,21 +140,46 @@ def attended_zones(objects: np.ndarray, people: np.ndarray, geometry: ZoneGeomet
                                people[nearest_person[i]]) for i in np.flatnonzero(attended))
 
 
-def largest_group(positions: np.ndarray, thresholds: Thresholds, velocities: np.ndarray | None = None
-                  ) -> np.ndarray | None:
-    """Positions (n, 2) [m] of the largest single-linkage group of at least ``min_group_size`` people, or None.
+def tracked_ids(obs: Mapping[str, np.ndarray]) -> np.ndarray:
+    """Track ids (P,) of the valid tracker rows (the ``people`` observation's last column)."""
+    if "people" not in obs:
+        return np.zeros(0, dtype=np.int64)
+    rows = np.asarray(obs["people"], dtype=np.float64)[np.asarray(obs["people_mask"]).astype(bool)]
+    return np.rint(rows[:, 4]).astype(np.int64)
+
+
+def largest_group_index(positions: np.ndarray, thresholds: Thresholds, velocities: np.ndarray | None = None,
+                        remembered: np.ndarray | None = None) -> np.ndarray | None:
+    """Row indices of the largest single-linkage group of at least ``min_group_size`` people, or None.
 
     With ``velocities`` (P, 2) [m/s], only people slower than ``thresholds.group_max_speed`` are grouped:
-    groups and queues stand, and a passer-by linking two members would change the group's shape.
+    groups and queues stand, and a passer-by linking two members would change the group's shape. With
+    ``remembered`` (P,) bool (members of the group perceived before, :class:`GroupMemory`), two remembered
+    people also link within ``thresholds.group_keep_distance``.
     """
+    rows = np.arange(len(positions))
     if velocities is not None and len(positions):
-        positions = positions[np.hypot(velocities[:, 0], velocities[:, 1]) <= thresholds.group_max_speed]
-    groups = [g for g in group_people(positions, thresholds.group_link_distance) if len(g) >= thresholds.min_group_size]
-    return positions[max(groups, key=len)] if groups else None
+        rows = rows[np.hypot(velocities[:, 0], velocities[:, 1]) <= thresholds.group_max_speed]
+    links = None
+    if remembered is not None and len(rows):
+        kept = np.asarray(remembered, dtype=bool)[rows]
+        gap = np.linalg.norm(positions[rows][:, None] - positions[rows][None], axis=-1)
+        links = kept[:, None] & kept[None, :] & (gap <= thresholds.group_keep_distance)
+    groups = [g for g in group_people(positions[rows], thresholds.group_link_distance, links)
+              if len(g) >= thresholds.min_group_size]
+    return rows[max(groups, key=len)] if groups else None
+
+
+def largest_group(positions: np.ndarray, thresholds: Thresholds, velocities: np.ndarray | None = None,
+                  remembered: np.ndarray | None = None) -> np.ndarray | None:
+    """Positions (n, 2) [m] of :func:`largest_group_index`'s group, or None."""
+    rows = largest_group_index(positions, thresholds, velocities, remembered)
+    return None if rows is None else positions[rows]
 
 
 def perceived_group(positions: np.ndarray, thresholds: Thresholds, formation: FormationClassifier,
-                    velocities: np.ndarray | None = None) -> tuple[Context | None, np.ndarray | None, float]:
+                    velocities: np.ndarray | None = None, remembered: np.ndarray | None = None
+                    ) -> tuple[Context | None, np.ndarray | None, float]:
     """The largest sensed group's context by the formation SVM, its members and the SVM's confidence.
 
     The context is None (no group, or the SVM below ``formation_confidence``); the members are None
@@ -162,10 +187,10 @@ def perceived_group(positions: np.ndarray, thresholds: Thresholds, formation: Fo
     ``thresholds.queue_outliers`` people are left out (:func:`~usan_gym.agents.formation.queue_core`; the
     queue keeps at least ``min_group_size + 1`` people) is that queue, and its members are the queue's.
     USAN's perception and the planner baselines' join goal (:class:`usan_gym.agents.dwa.JoinGoal`) both
-    use it; ``velocities`` leave walkers out
-    (:func:`largest_group`).
+    use it (through :class:`GroupMemory`); ``velocities`` leave walkers out and ``remembered`` keeps a
+    widened group together (:func:`largest_group_index`).
     """
-    members = largest_group(positions, thresholds, velocities)
+    members = largest_group(positions, thresholds, velocities, remembered)
     if members is None:
         return None, None, 0.0
     label, confidence = formation.decision(members)
@@ -179,6 +204,63 @@ def perceived_group(positions: np.ndarray, thresholds: Thresholds, formation: Fo
     if confidence < thresholds.formation_confidence:
         return None, members, confidence
     return Context(label), members, confidence
+
+
+class GroupMemory:
+    """:func:`perceived_group` with a memory of the last group's members (their track ids).
+
+    An O-formation that makes room for a newcomer widens (Kendon): a 3-person circle's members end up
+    2.3-2.8 m apart, beyond the single-linkage distance, and without a memory the group, and the social
+    goal with it, vanished while the robot approached (development seeds, JoinGroup). People who stood in
+    the last group perceived with a context stay linked within ``thresholds.group_keep_distance``; the
+    memory follows the tracker's ids, so a member whose track is lost is forgotten, and so is anyone
+    tracked faster than ``thresholds.group_max_speed`` since (a walker that slowed beside the group).
+    USAN's perception and the planner baselines' join goal share it.
+
+    Args:
+        thresholds: The grouping and SVM thresholds.
+        formation: The formation SVM.
+    """
+
+    def __init__(self, thresholds: Thresholds, formation: FormationClassifier) -> None:
+        self.thresholds = thresholds
+        self.formation = formation
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the remembered members (a new episode)."""
+        self.member_ids = np.zeros(0, dtype=np.int64)
+
+    def remembered(self, ids: np.ndarray) -> np.ndarray:
+        """Which of the track ids (P,) belong to the remembered group, bool (P,)."""
+        return np.isin(ids, self.member_ids)
+
+    def remember(self, positions: np.ndarray, ids: np.ndarray, members: np.ndarray | None) -> None:
+        """Keep the ids of the rows of ``positions`` (P, 2) that are ``members`` (n, 2) (None: keep the memory)."""
+        if members is not None and len(positions):
+            rows = (positions[:, None, :] == members[None, :, :]).all(axis=-1).any(axis=1)
+            self.member_ids = ids[rows]
+
+    def forget_walkers(self, ids: np.ndarray, velocities: np.ndarray) -> None:
+        """Forget remembered ids (P,) tracked faster than ``thresholds.group_max_speed`` (velocities (P, 2) [m/s]).
+
+        A walker slowed down beside the group when it was remembered walks on; without this it would stay
+        linked to the group while it passes slowly within ``group_keep_distance``.
+        """
+        speed = np.hypot(*np.asarray(velocities, dtype=np.float64).reshape(-1, 2).T)
+        fast = ids[speed > self.thresholds.group_max_speed]
+        self.member_ids = self.member_ids[~np.isin(self.member_ids, fast)]
+
+    def perceive(self, obs: Mapping[str, np.ndarray]) -> tuple[Context | None, np.ndarray | None, float]:
+        """:func:`perceived_group` of this step's tracks; a group with a context is remembered."""
+        positions, velocities = tracked_people(obs)
+        ids = tracked_ids(obs)
+        self.forget_walkers(ids, velocities)
+        group, members, confidence = perceived_group(positions, self.thresholds, self.formation, velocities,
+                                                     self.remembered(ids))
+        if group is not None:
+            self.remember(positions, ids, members)
+        return group, members, confidence
 
 
 class Perception:
@@ -204,6 +286,7 @@ class Perception:
         self.context_classifier = context_classifier
         self.formation = formation_classifier
         self.objects = ObjectTracker(sensors, config.object_tracker)
+        self.groups = GroupMemory(config.thresholds, formation_classifier)
         self.reset()
 
     def reset(self) -> None:
@@ -211,6 +294,7 @@ class Perception:
         if self.context_classifier is not None:
             self.context_classifier.reset()
         self.objects.reset()
+        self.groups.reset()
         self._step = 0
         self._odom = np.zeros(3)
         self._visual = (Context.OTHER, 0.0, np.full(4, 0.25))
@@ -222,7 +306,7 @@ class Perception:
             self._odom = integrate_odometry(self._odom, float(velocity[0]), float(velocity[1]), self.sensors.dt)
         visual, confidence, probs = self._visual_context(obs, info)
         people, velocities = tracked_people(obs)
-        group, members, group_confidence = self._group_context(people, velocities, info)
+        group, members, group_confidence = self._group_context(obs, info)
         o_space = None
         if group is Context.O_FORMATION and members is not None:
             o_space = PerceivedGroup(*group_circle(members))
@@ -246,16 +330,22 @@ class Perception:
             self._visual = (ctx, float(np.max(probs)), np.asarray(probs, dtype=np.float64))
         return self._visual
 
-    def _group_context(self, positions: np.ndarray, velocities: np.ndarray, info: Mapping[str, Any]
+    def _group_context(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]
                        ) -> tuple[Context | None, np.ndarray | None, float]:
         """The largest sensed group's context (queue / o_formation), its members and the SVM's confidence."""
         if self.context_source != "oracle":
-            return perceived_group(positions, self.config.thresholds, self.formation, velocities)
-        members = largest_group(positions, self.config.thresholds, velocities)
+            return self.groups.perceive(obs)
+        positions, velocities = tracked_people(obs)
+        ids = tracked_ids(obs)
+        self.groups.forget_walkers(ids, velocities)
+        members = largest_group(positions, self.config.thresholds, velocities, self.groups.remembered(ids))
         if members is None:
             return None, None, 0.0
         truth = info.get("context")
-        return (Context(truth) if truth in ("queue", "o_formation") else None), members, 1.0
+        group = Context(truth) if truth in ("queue", "o_formation") else None
+        if group is not None:
+            self.groups.remember(positions, ids, members)
+        return group, members, 1.0
 
     def _zones(self, obs: Mapping[str, np.ndarray], people: np.ndarray) -> tuple[PerceivedZone, ...]:
         """Localize and track the objects, then the zones of the attended ones (none without detections)."""

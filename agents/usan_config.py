@@ -45,6 +45,8 @@ class Thresholds(AgentModel):
     """Tracked people clustered together before the SVM is asked."""
     group_link_distance: PositiveFloat = 2.0
     """Single-linkage distance for grouping tracked people [m]."""
+    group_keep_distance: PositiveFloat = 3.0
+    """Members of the last perceived group stay linked within this distance (a circle widening to make room) [m]."""
     group_max_speed: PositiveFloat = 0.6
     """Tracked people faster than this are walkers, left out of groups [m/s]."""
     join_goal_distance: PositiveFloat = 2.0

@@ -31,6 +31,7 @@ thresholds:
   formation_confidence: 0.7  # SVM confidence needed to add a group context
   min_group_size: 3          # tracked people clustered together before the SVM is asked
   group_link_distance: 2.0   # [m] single-linkage distance (agents/formation.py LINK_DISTANCE: 1.6 split 3-person groups; 2.5 merged standing walkers into groups, JoinGroup dev seeds 3-5)
+  group_keep_distance: 3.0  # [m] the last perceived group's members (track ids) stay linked within this: an O-formation widening to make room (3 members 2.3-2.8 m apart) stays one group
   group_max_speed: 0.6       # [m/s] faster tracks are passers-by, not group or queue members (standing people: 99th percentile 0.73, median 0.08 with the realistic tracker; walkers: median 0.65)
   join_goal_distance: 2.0    # [m] the goal lies within this of a group/queue: join it (social goal)
   queue_outliers: 1          # people a queue's cluster may hold beyond the queue (a passer-by, a leaver): agents/formation.py queue_core

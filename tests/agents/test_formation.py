@@ -112,6 +112,15 @@ def test_grouping_single_linkage_chains_and_singletons():
         group_people(chain, link_distance=0.0)
 
 
+def test_grouping_extra_links_join_people_whatever_their_distance():
+    far = np.array([[0.0, 0.0], [10.0, 0.0], [0.5, 0.0]])
+    links = np.zeros((3, 3), dtype=bool)
+    links[0, 1] = True  # one direction is enough: the graph is undirected
+    assert [g.tolist() for g in group_people(far, links=links)] == [[0, 1, 2]]
+    with pytest.raises(ValueError, match="links"):
+        group_people(far, links=np.zeros((2, 2), dtype=bool))
+
+
 def test_default_link_distance_keeps_small_simulator_groups_whole():
     # 3 people on a radius-1.2 m circle with a 156 deg opening (the JoinGroup worst case): 1.87 m apart.
     a = np.radians([78.0, 180.0, 282.0])

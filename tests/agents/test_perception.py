@@ -6,6 +6,7 @@ import pytest
 from usan_gym.agent import SensorSpec
 from usan_gym.agents.formation import FormationClassifier
 from usan_gym.agents.perception import (
+    GroupMemory,
     PerceivedZone,
     Percept,
     Perception,
@@ -13,6 +14,7 @@ from usan_gym.agents.perception import (
     attended_zones,
     goal_point,
     perceived_group,
+    tracked_ids,
     tracked_people,
 )
 from usan_gym.agents.selector import load_selector_config
@@ -39,12 +41,14 @@ class FakeCnn:
         self.resets += 1
 
 
-def _obs(people=(), velocities=None, goal=(5.0, 0.0), velocity=(0.0, 0.0), image=True) -> dict[str, np.ndarray]:
-    rows = np.zeros((10, 4))
+def _obs(people=(), velocities=None, goal=(5.0, 0.0), velocity=(0.0, 0.0), image=True, ids=None
+         ) -> dict[str, np.ndarray]:
+    rows = np.zeros((10, 5))
     people = np.asarray(people, dtype=float).reshape(-1, 2)
     rows[: len(people), :2] = people
     if velocities is not None:
-        rows[: len(people), 2:] = velocities
+        rows[: len(people), 2:4] = velocities
+    rows[: len(people), 4] = np.arange(len(people)) if ids is None else ids
     mask = np.zeros(10, dtype=np.int8)
     mask[: len(people)] = 1
     obs = {"scan": np.full(271, 10.0, dtype=np.float32), "goal": np.asarray(goal, dtype=np.float32),
@@ -145,6 +149,29 @@ def test_a_passer_by_linked_into_a_queue_does_not_hide_it() -> None:
     group, members, confidence = perceived_group(cluster, CONFIG.thresholds, formation)
     assert group is Context.QUEUE and confidence >= CONFIG.thresholds.formation_confidence
     np.testing.assert_allclose(members, queue)
+
+
+def _circle(radius: float, n: int = 3, centre=(4.0, 0.0)) -> np.ndarray:
+    """``n`` people on ``n + 1`` evenly spaced seats of a circle of ``radius`` [m]; the free seat faces the robot."""
+    angles = np.pi + np.arange(1, n + 1) * 2 * np.pi / (n + 1)
+    return np.asarray(centre) + radius * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+
+
+def test_a_group_that_widens_to_make_room_stays_one_group() -> None:
+    formation, thresholds = FormationClassifier.pretrained(), CONFIG.thresholds
+    close, wide = _circle(1.05), _circle(1.6)  # neighbours 1.5 m apart, then 2.3 m (make room)
+    gaps = np.linalg.norm(np.diff(wide, axis=0), axis=1)
+    assert np.all(gaps > thresholds.group_link_distance) and np.all(gaps < thresholds.group_keep_distance)
+    assert perceived_group(wide, thresholds, formation)[0] is None  # no memory: three people standing apart
+    memory = GroupMemory(thresholds, formation)
+    assert memory.perceive(_obs(people=close, ids=[7, 8, 9]))[0] is Context.O_FORMATION
+    group, members, _ = memory.perceive(_obs(people=wide, ids=[7, 8, 9]))
+    assert group is Context.O_FORMATION
+    np.testing.assert_allclose(members, wide, atol=1e-6)
+    assert memory.perceive(_obs(people=wide, ids=[1, 2, 3]))[0] is None  # other tracks: not remembered
+    memory.reset()
+    assert memory.perceive(_obs(people=wide, ids=[7, 8, 9]))[0] is None
+    np.testing.assert_array_equal(tracked_ids(_obs(people=close, ids=[7, 8, 9])), [7, 8, 9])
 
 
 def test_bad_perception_options() -> None:
