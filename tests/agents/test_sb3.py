@@ -388,7 +388,7 @@ def test_the_shipped_social_goal_policy_joins_from_observations_only() -> None:
         agent = make_agent("ppo_social_goal", env, seed=0)
         assert isinstance(agent, Sb3Agent) and "social_goal" in agent.observe
         record = run_episode(env, agent, "usan/JoinQueue-v0", "ppo_social_goal", seed=11)
-        assert record.outcome == "success"  # 29 of 29 held-out queue joins in its card (seeds 100000..)
+        assert record.outcome == "success"  # its card: 0.62 of 29 held-out queue joins (seeds 100000..)
         assert record.metrics["queue_cut"] == 0.0
     finally:
         env.close()
