@@ -101,11 +101,16 @@ def goal_point(goal_obs: np.ndarray) -> np.ndarray:
     return np.array([d * np.cos(b), d * np.sin(b)])
 
 
+def _tracker_rows(obs: Mapping[str, np.ndarray]) -> np.ndarray:
+    """The valid rows (P, 5) of the ``people`` observation (x, y, vx, vy, track id), none without it."""
+    if "people" not in obs:
+        return np.zeros((0, 5))
+    return np.asarray(obs["people"], dtype=np.float64)[np.asarray(obs["people_mask"]).astype(bool)]
+
+
 def tracked_people(obs: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """Positions (P, 2) and velocities (P, 2) of the valid tracker rows."""
-    if "people" not in obs:
-        return np.zeros((0, 2)), np.zeros((0, 2))
-    rows = np.asarray(obs["people"], dtype=np.float64)[np.asarray(obs["people_mask"]).astype(bool)]
+    rows = _tracker_rows(obs)
     return rows[:, 0:2], rows[:, 2:4]
 
 
@@ -142,10 +147,7 @@ def attended_zones(objects: np.ndarray, people: np.ndarray, geometry: ZoneGeomet
 
 def tracked_ids(obs: Mapping[str, np.ndarray]) -> np.ndarray:
     """Track ids (P,) of the valid tracker rows (the ``people`` observation's last column)."""
-    if "people" not in obs:
-        return np.zeros(0, dtype=np.int64)
-    rows = np.asarray(obs["people"], dtype=np.float64)[np.asarray(obs["people_mask"]).astype(bool)]
-    return np.rint(rows[:, 4]).astype(np.int64)
+    return np.rint(_tracker_rows(obs)[:, 4]).astype(np.int64)
 
 
 def largest_group_index(positions: np.ndarray, thresholds: Thresholds, velocities: np.ndarray | None = None,
@@ -251,13 +253,18 @@ class GroupMemory:
         fast = ids[speed > self.thresholds.group_max_speed]
         self.member_ids = self.member_ids[~np.isin(self.member_ids, fast)]
 
-    def perceive(self, obs: Mapping[str, np.ndarray]) -> tuple[Context | None, np.ndarray | None, float]:
-        """:func:`perceived_group` of this step's tracks; a group with a context is remembered."""
+    def tracks(self, obs: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """This step's positions (P, 2), velocities (P, 2), ids (P,) and remembered mask (P,), walkers forgotten."""
         positions, velocities = tracked_people(obs)
         ids = tracked_ids(obs)
         self.forget_walkers(ids, velocities)
+        return positions, velocities, ids, self.remembered(ids)
+
+    def perceive(self, obs: Mapping[str, np.ndarray]) -> tuple[Context | None, np.ndarray | None, float]:
+        """:func:`perceived_group` of this step's tracks; a group with a context is remembered."""
+        positions, velocities, ids, remembered = self.tracks(obs)
         group, members, confidence = perceived_group(positions, self.thresholds, self.formation, velocities,
-                                                     self.remembered(ids))
+                                                     remembered)
         if group is not None:
             self.remember(positions, ids, members)
         return group, members, confidence
@@ -335,10 +342,8 @@ class Perception:
         """The largest sensed group's context (queue / o_formation), its members and the SVM's confidence."""
         if self.context_source != "oracle":
             return self.groups.perceive(obs)
-        positions, velocities = tracked_people(obs)
-        ids = tracked_ids(obs)
-        self.groups.forget_walkers(ids, velocities)
-        members = largest_group(positions, self.config.thresholds, velocities, self.groups.remembered(ids))
+        positions, velocities, ids, remembered = self.groups.tracks(obs)
+        members = largest_group(positions, self.config.thresholds, velocities, remembered)
         if members is None:
             return None, None, 0.0
         truth = info.get("context")
