@@ -314,12 +314,16 @@ class ObjectTracker:
     existing estimate of the same class within ``association_distance`` (optimal assignment on the
     distances, ``scipy.optimize.linear_sum_assignment``). A match updates the running mean
     ``x <- x + (p - x) / min(n + 1, max_sightings)`` (an average of the last ~``max_sightings`` sightings,
-    so odometry drift cannot freeze it); an unmatched point starts a new estimate; an estimate unseen for
-    more than ``forget_steps`` updates is dropped.
+    so odometry drift cannot freeze it); an unmatched point starts a new, tentative estimate; an estimate
+    unseen for more than ``forget_steps`` updates is dropped, a tentative one (fewer than
+    ``confirm_sightings`` sightings) after ``tentative_forget_steps``. Only confirmed estimates are
+    reported (:meth:`objects_in_robot_frame`): the detector's false boxes, independent per frame and
+    scattered over the room, would otherwise each become an object for ``forget_steps`` updates, and a
+    person standing near one an activity zone to go round.
 
     Args:
         sensors: The camera and laser geometry and the control period ``dt`` (default: the robot's defaults).
-        config: Association gate, forget steps and averaging cap (``usan.yaml`` ``object_tracker``).
+        config: Association gate, forget steps, averaging cap and confirmation (``usan.yaml`` ``object_tracker``).
     """
 
     def __init__(self, sensors: SensorSpec | None = None, config: ObjectTracking | None = None) -> None:
@@ -329,6 +333,8 @@ class ObjectTracker:
         self.association_distance = float(config.association_distance)
         self.forget_steps = int(config.forget_steps)
         self.max_sightings = int(config.max_sightings)
+        self.confirm_sightings = int(config.confirm_sightings)
+        self.tentative_forget_steps = int(config.tentative_forget_steps)
         self.sensors = sensors
         self.dt = float(sensors.dt)
         self.reset()
@@ -343,6 +349,7 @@ class ObjectTracker:
         self._unseen = np.zeros(0, dtype=np.int64)
 
     def __len__(self) -> int:
+        """Every estimate, tentative ones included."""
         return len(self._cls)
 
     def update(self, velocity: np.ndarray, objects: Sequence[LocalizedObject]) -> None:
@@ -371,7 +378,9 @@ class ObjectTracker:
         self._score = np.concatenate([self._score, score[fresh]])
         self._count = np.concatenate([self._count, np.ones(len(fresh), dtype=np.int64)])
         self._unseen = np.concatenate([self._unseen, np.zeros(len(fresh), dtype=np.int64)])
-        alive = self._unseen <= self.forget_steps
+        confirmed = self._count >= self.confirm_sightings
+        alive = self._unseen <= np.where(confirmed, self.forget_steps, min(self.tentative_forget_steps,
+                                                                            self.forget_steps))
         self._cls, self._xy, self._score = self._cls[alive], self._xy[alive], self._score[alive]
         self._count, self._unseen = self._count[alive], self._unseen[alive]
 
@@ -390,10 +399,11 @@ class ObjectTracker:
         return self.objects_in_robot_frame()
 
     def objects_in_robot_frame(self) -> list[TrackedObject]:
-        """Every estimate, moved into the current robot frame (odometry pose)."""
-        local = world_to_frame(self._xy, self.pose) if len(self._xy) else np.zeros((0, 2))
-        return [TrackedObject(DETECTION_CLASSES[int(c)], local[i].copy(), float(self._score[i]), int(self._count[i]),
-                              int(self._unseen[i])) for i, c in enumerate(self._cls)]
+        """The confirmed estimates (``confirm_sightings`` sightings or more) in the current robot frame (odometry)."""
+        keep = np.flatnonzero(self._count >= self.confirm_sightings)
+        local = world_to_frame(self._xy[keep], self.pose) if len(keep) else np.zeros((0, 2))
+        return [TrackedObject(DETECTION_CLASSES[int(self._cls[k])], local[i].copy(), float(self._score[k]),
+                              int(self._count[k]), int(self._unseen[k])) for i, k in enumerate(keep)]
 
     # ------------------------------------------------------------------------------- helpers
     def _as_arrays(self, objects: Sequence[LocalizedObject]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

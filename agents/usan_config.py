@@ -121,6 +121,12 @@ class ObjectTracking(AgentModel):
     """Control steps an estimate survives without a sighting."""
     max_sightings: PositiveInt = 30
     """Cap of the running mean's count (an average of about the last N sightings)."""
+    confirm_sightings: PositiveInt = 3
+    """Sightings before an estimate is reported (a track is confirmed after a few consistent detections,
+    as leg_tracker's are): the detector's false boxes are independent per frame and land at scattered
+    points, so they rarely gather this many within the gate before being forgotten."""
+    tentative_forget_steps: NonNegativeInt = 5
+    """Control steps an estimate with fewer than ``confirm_sightings`` sightings survives unseen."""
 
 
 class SocialGoalFilterConfig(AgentModel):

@@ -1,7 +1,8 @@
 """Behaviour pinned by golden files (``tests/golden``): a refactor must reproduce them to the last digit.
 
 Regenerate with ``python tests/golden/make_golden.py`` only in a commit that means to change behaviour,
-and say so in that commit.
+and say so in that commit. Bit-exact results are only comparable on a machine that computes as the one that
+made the files (``golden.float_fingerprint``); elsewhere these tests skip and say why.
 """
 
 from __future__ import annotations
@@ -17,7 +18,21 @@ import usan_gym
 GOLDEN = Path(__file__).resolve().parent / "golden"
 sys.path.insert(0, str(GOLDEN))
 
-from golden import GOLDEN_SEED, golden_agents, golden_summary, rollout_hash  # noqa: E402
+from golden import GOLDEN_SEED, golden_agents, golden_machine_matches, golden_summary, rollout_hash  # noqa: E402
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _same_floating_point_as_the_golden_machine() -> None:
+    same, why = golden_machine_matches()
+    if not same:
+        pytest.skip(why)
+
+
+def test_fingerprint_is_reproducible() -> None:
+    from golden import float_fingerprint
+
+    assert float_fingerprint() == float_fingerprint()
+    assert len(float_fingerprint()) == 64
 
 
 @pytest.mark.parametrize("env_id", usan_gym.ENV_IDS)

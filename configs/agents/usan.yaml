@@ -60,6 +60,8 @@ object_tracker:              # artworks / vending machines kept in the odometry 
   association_distance: 0.7  # [m] gate for matching a sighting to an estimate of the same class
   forget_steps: 50           # control steps an estimate survives unseen
   max_sightings: 30          # cap of the running mean's count (about the last N sightings count)
+  confirm_sightings: 3       # sightings before an estimate is reported (false boxes rarely gather them)
+  tentative_forget_steps: 5  # control steps an unconfirmed estimate survives unseen
 social_goal_filter:          # holds the social goal steady in the odometry frame against tracker flicker
   alpha: 0.3                 # exponential-average rate of an estimate within `jump` of the held goal, (0, 1]
   jump: 0.8                  # [m] farther than this from the held goal, an estimate is a jump

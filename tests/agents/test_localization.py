@@ -127,6 +127,44 @@ def test_tracker_keeps_a_static_object_while_driving_and_forgets_it():
         tracker.update(np.array([np.nan, 0.0]), [])
 
 
+def test_tracker_reports_an_object_only_once_confirmed():
+    tracker = ObjectTracker(config=ObjectTracking(confirm_sightings=3, tentative_forget_steps=2, forget_steps=10))
+    point = np.array([3.0, 0.5])
+    tracker.update(np.zeros(2), [("artwork", point, 0.4)])
+    assert len(tracker) == 1 and tracker.objects_in_robot_frame() == []
+    for _ in range(3):
+        tracker.update(np.zeros(2), [])
+    assert len(tracker) == 0  # a lone sighting (a false box) is forgotten after tentative_forget_steps
+    for _ in range(3):
+        tracker.update(np.zeros(2), [("artwork", point, 0.8)])
+    estimates = tracker.objects_in_robot_frame()
+    assert len(estimates) == 1 and estimates[0].sightings == 3
+    for _ in range(3):
+        tracker.update(np.zeros(2), [])
+    assert len(tracker.objects_in_robot_frame()) == 1  # confirmed: kept for forget_steps, not 2
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_false_boxes_never_become_objects_in_a_room_without_any(seed):
+    import gymnasium as gym
+
+    import usan_gym  # noqa: F401
+
+    env = gym.make("usan/Other-v0",
+                   observe=["scan", "detections", "detections_mask", "velocity", "people", "people_mask"])
+    tracker = ObjectTracker()
+    false_boxes = 0
+    try:
+        obs, _ = env.reset(seed=seed)
+        for _ in range(150):  # turn on the spot: the whole room passes through the camera
+            false_boxes += int(np.isin(obs["detections"][obs["detections_mask"].astype(bool), 0], (0, 1)).sum())
+            assert tracker.update_from_observation(obs) == []
+            obs, *_ = env.step(np.array([-1.0, 0.5], dtype=np.float32))
+    finally:
+        env.close()
+    assert false_boxes >= 3  # the detector did produce false artworks / machines to reject
+
+
 def test_artwork_localized_within_tolerance_in_the_gallery():
     import gymnasium as gym
 
