@@ -35,8 +35,26 @@ NEWCOMER_BLOCK: float = 2.5
 #: A robot this close to the tail when a newcomer gets there holds the tail: the newcomer stands behind it [m].
 ROBOT_HOLDS_TAIL: float = 0.6
 
+#: Walkers do not step closer than this to the robot's body surface [m] (the social force alone lets a walker
+#: squeezed by a corridor's walls press into a robot standing in its way).
+ROBOT_GAP: float = 0.05
+
 #: Motion modes of a person (walking modes last, so ``mode >= MODE_WALK`` selects social-force walkers).
 MODE_STAND, MODE_QUEUE, MODE_WALK, MODE_LEAVE = 0, 1, 2, 3
+
+
+def keep_off_robot(z: np.ndarray, v: np.ndarray, robot_z: complex, limit: float, dt: float) -> np.ndarray:
+    """Walker velocities (W,) complex [m/s] without their component towards the robot where a step gets too close.
+
+    With ``n`` the unit vector from the robot to a walker, a walker whose step ``z + v dt`` would end
+    closer than ``limit`` [m] (centre to centre) to the robot keeps ``v - min(v . n, 0) n``: it may walk
+    along or away from the robot's body, not into it.
+    """
+    rel = z - robot_z
+    normal = rel / np.maximum(np.abs(rel), 1e-9)
+    close = np.abs(z + v * dt - robot_z) < limit
+    inward = np.minimum((normal * v.conj()).real, 0.0)
+    return np.where(close, v - inward * normal, v)
 
 
 def facing(spec: PersonSpec, layout: Layout) -> float:
@@ -338,6 +356,9 @@ class Crowd:
         ``x <- x + v dt``. Contact with obstacles is then resolved with the step's box geometry to first
         order (exact for flat faces): the distance after the move is ``d' = d + n . v dt``; a body with
         ``d' < r`` is moved out by ``r - d'`` along n and loses its inward speed ``min(v . n, 0) n``.
+        Before the move a walker whose step would end within :data:`ROBOT_GAP` of the robot's body drops
+        the part of its velocity towards the robot (:func:`keep_off_robot`): people do not walk into a
+        robot; one that the robot drives into is not pushed out, so the robot's collision still counts.
         """
         idx = np.nonzero((self._mode >= MODE_WALK) & self.active)[0]
         if len(idx) == 0:
@@ -358,6 +379,7 @@ class Crowd:
             acc += obstacle_repulsion(normals, dist, r, cfg)
         v = v + acc * dt
         v *= np.minimum(1.0, cfg.max_speed / np.maximum(np.abs(v), 1e-12))
+        v = keep_off_robot(z, v, robot_z, self._contact[n] + ROBOT_GAP, dt)
         z = z + v * dt
         if self._obstacles.count:
             depth = np.maximum(r - dist - (normals * (v * dt).conj()[:, None]).real, 0.0)

@@ -9,6 +9,7 @@ import pytest
 
 from usan_gym.envs.layout import Box, GroupSpec, Layout, PersonSpec, QueueSpec
 from usan_gym.envs.people import MODE_LEAVE, Crowd
+from usan_gym.envs.people.crowd import ROBOT_GAP
 from usan_gym.scenario import PeopleConfig, Range, ReactionConfig, ScenarioError, scenario_from_mapping
 
 DT = 0.1
@@ -76,6 +77,23 @@ def test_walker_keeps_clearance_from_standing_robot(offset):
         each=lambda c: clearance.append(np.linalg.norm(c.positions[0] - robot) - cfg.radius - crowd.robot_radius))
     assert min(clearance) >= 0.3
     assert crowd.positions[0, 0] > 17.5  # it went around, not stuck behind the robot
+
+
+@pytest.mark.parametrize("width", [1.2, 1.6, 2.0])
+@pytest.mark.parametrize("offset", [0.0, 0.2])
+def test_walker_squeezed_by_walls_never_walks_into_a_standing_robot(width, offset):
+    """In a corridor the walls push a walker back towards a robot in its way; the social force alone let it
+    press 0.15 m into the robot's body (1.2-1.6 m wide). It waits or squeezes past, never into it."""
+    cfg = PeopleConfig()
+    robot = np.array([10.0, offset])
+    crowd = Crowd(corridor_layout([walker([2.0, 0.0], [18.0, 0.0], speed=1.3)], width=width), cfg,
+                  np.random.default_rng(0), DT)
+    clearance = []
+    run(crowd, 250, robot=robot,
+        each=lambda c: clearance.append(np.linalg.norm(c.positions[0] - robot) - cfg.radius - crowd.robot_radius))
+    assert min(clearance) >= ROBOT_GAP - 0.01
+    if width >= 2.0:
+        assert crowd.positions[0, 0] > 17.5  # room to pass: it went round
 
 
 def test_walker_clearance_follows_the_robot_radius():
