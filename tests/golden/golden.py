@@ -101,6 +101,9 @@ def _torch_fingerprint() -> bytes:
     """Bytes of a seeded convolution + linear layer on the CPU (the CNN's and the SB3 policies' kernels)."""
     import torch  # lazy: the rollout hashes do not need torch
 
+    # torch's CPU kernels split their work by thread count (under taskset a process gets fewer threads),
+    # and a policy's actions with it: the count is part of the fingerprint.
+    prefix = f"torch threads {torch.get_num_threads()}".encode()
     generator = torch.Generator().manual_seed(0)
     image = torch.rand((2, 3, 64, 64), generator=generator)
     conv = torch.rand((8, 3, 5, 5), generator=generator) - 0.5
@@ -108,7 +111,7 @@ def _torch_fingerprint() -> bytes:
     with torch.no_grad():
         hidden = torch.tanh(torch.nn.functional.conv2d(image, conv))
         out = torch.nn.functional.linear(hidden.flatten(1), weight)
-    return out.numpy().tobytes() + hidden.numpy().tobytes()
+    return prefix + out.numpy().tobytes() + hidden.numpy().tobytes()
 
 
 def _pybullet_fingerprint() -> bytes:
