@@ -334,7 +334,8 @@ class ObjectTracker:
         self.forget_steps = int(config.forget_steps)
         self.max_sightings = int(config.max_sightings)
         self.confirm_sightings = int(config.confirm_sightings)
-        self.tentative_forget_steps = int(config.tentative_forget_steps)
+        # A tentative estimate never outlives a confirmed one.
+        self.tentative_forget_steps = min(int(config.tentative_forget_steps), self.forget_steps)
         self.sensors = sensors
         self.dt = float(sensors.dt)
         self.reset()
@@ -379,8 +380,7 @@ class ObjectTracker:
         self._count = np.concatenate([self._count, np.ones(len(fresh), dtype=np.int64)])
         self._unseen = np.concatenate([self._unseen, np.zeros(len(fresh), dtype=np.int64)])
         confirmed = self._count >= self.confirm_sightings
-        alive = self._unseen <= np.where(confirmed, self.forget_steps, min(self.tentative_forget_steps,
-                                                                            self.forget_steps))
+        alive = self._unseen <= np.where(confirmed, self.forget_steps, self.tentative_forget_steps)
         self._cls, self._xy, self._score = self._cls[alive], self._xy[alive], self._score[alive]
         self._count, self._unseen = self._count[alive], self._unseen[alive]
 

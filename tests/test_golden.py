@@ -31,8 +31,9 @@ def _same_floating_point_as_the_golden_machine() -> None:
 def test_fingerprint_is_reproducible() -> None:
     from golden import float_fingerprint
 
-    assert float_fingerprint() == float_fingerprint()
-    assert len(float_fingerprint()) == 64
+    fingerprint = float_fingerprint()
+    assert fingerprint == float_fingerprint()
+    assert len(fingerprint) == 64
 
 
 @pytest.mark.parametrize("env_id", usan_gym.ENV_IDS)
