@@ -79,7 +79,8 @@ class PersonSpec:
         position: (2,) start position [m].
         heading: Start heading [rad].
         speed: Preferred walking speed [m/s] (walkers, leaving queue heads).
-        waypoints: (n, 2) points a ``social_force`` walker visits in turn [m]; it stops at the last.
+        waypoints: (n, 2) points a ``social_force`` walker visits in turn [m]; it starts again at the
+            first after the last (``people.walkers_loop``) or stops there.
         attends: Index into :attr:`Layout.boxes` of the artwork / machine a spectator or machine user
             faces, or None.
         group: Index into :attr:`Layout.groups` for O-formation members.

@@ -413,6 +413,11 @@ class PeopleConfig(ScenarioModel):
     """Body radius used for collisions with the robot and by the metrics [m]."""
     walker_speed: NonNegativeRange = Range(0.8, 1.2)
     """Preferred speed of walkers [m/s]."""
+    walkers_loop: bool = True
+    """Walkers with two or more waypoints start their round again after the last one, so room traffic
+    lasts the whole episode (a 3-waypoint round in a room takes about 10 s, a building tour 80 s);
+    False: they stand at their last waypoint for the rest of the episode. Hallway walkers have one
+    waypoint (the corridor's far end) and stand there either way."""
     sway_std: NonNegativeFloat = 0.005
     """Standing people's positional sway per step [m]."""
     queue_service_time: NonNegativeRange = Range(3.0, 5.0)

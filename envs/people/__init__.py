@@ -7,7 +7,8 @@ Behaviours (:data:`usan_gym.envs.layout.BEHAVIOURS`):
 
 * ``social_force`` walkers follow the Helbing & Molnar social force model, vectorized over walkers,
   other people, obstacle boxes and the robot (:func:`driving_acceleration`, :func:`pair_repulsion`,
-  :func:`obstacle_repulsion`). They visit their waypoints in turn and stand at the last one.
+  :func:`obstacle_repulsion`). They visit their waypoints in turn and, with ``people.walkers_loop``,
+  start the round again after the last one (else they stand there).
 * ``spectator`` / ``machine_user`` stand facing the attended box, ``o_formation`` members stand facing
   the group centre, ``static`` people keep their heading. Standing people sway:
   ``position = anchor + N(0, sway_std)`` drawn afresh every step (the sway does not accumulate), with

@@ -153,6 +153,8 @@ class Crowd:
                 self._waypoints[i, :c] = as_complex(points)
                 self._wp_count[i] = c
                 self._mode[i] = MODE_WALK
+        # Only the layout's own walkers loop: leaving queue heads and newcomers get waypoints later.
+        self._loops = (self._wp_count >= 2) & self.config.walkers_loop
 
     def _init_queues(self, layout: Layout) -> list[QueueState]:
         """One :class:`QueueState` per layout queue (its ``queue`` members, head first).
@@ -395,8 +397,9 @@ class Crowd:
     def _advance_waypoints(self, idx: np.ndarray, reached: np.ndarray) -> None:
         """Switch walkers within :data:`WAYPOINT_RADIUS` of their waypoint to the next one.
 
-        Past the last waypoint walkers stand (velocity 0) and leavers are deactivated; a leaver is also
-        deactivated :data:`LEAVE_TIMEOUT` after it started leaving.
+        Past the last waypoint a looping walker (``people.walkers_loop``, two or more waypoints) heads
+        for its first one again, other walkers stand (velocity 0) and leavers are deactivated; a leaver
+        is also deactivated :data:`LEAVE_TIMEOUT` after it started leaving.
         """
         leaving = self._mode[idx] == MODE_LEAVE
         gone = np.zeros(len(idx), dtype=bool)
@@ -406,6 +409,9 @@ class Crowd:
         if reached.any():
             self._wp_index[idx] += reached
             done = self._wp_index[idx] >= self._wp_count[idx]
+            again = done & self._loops[idx]
+            self._wp_index[idx[again]] = 0
+            done &= ~again
             self._wp_index[idx] = np.minimum(self._wp_index[idx], self._wp_count[idx] - 1)
             gone |= leaving & done
             arrived = idx[done & ~leaving]

@@ -160,6 +160,33 @@ def test_walker_avoids_rotated_box_and_never_enters_it():
     assert crowd.positions[0, 0] > 17.5
 
 
+@pytest.mark.parametrize("loop", [True, False])
+def test_walker_rounds_repeat_or_end_at_the_last_waypoint(loop):
+    """With ``walkers_loop`` a walker past its last waypoint heads for the first again; without, it stands."""
+    points = np.array([[6.0, 0.0], [10.0, 0.0], [14.0, 0.0]])
+    person = PersonSpec("social_force", np.array([2.0, 0.0]), 0.0, speed=1.0, waypoints=points)
+    crowd = Crowd(corridor_layout([person]), PeopleConfig(walkers_loop=loop), np.random.default_rng(0), DT)
+    xs = []
+    run(crowd, 400, each=lambda c: xs.append(c.positions[0, 0]))  # 40 s: 12 m out, 8 m back, 4 m out...
+    xs = np.asarray(xs)
+    reached_last = int(np.argmax(xs > 13.7))
+    assert xs[reached_last] > 13.7
+    if loop:
+        assert xs[reached_last:].min() < 6.3  # back at the first waypoint
+        assert np.linalg.norm(crowd.velocities[0]) > 0.3
+    else:
+        assert np.all(np.abs(xs[reached_last + 20:] - xs[-1]) < 0.05)  # standing: sway only
+        assert np.linalg.norm(crowd.velocities[0]) == 0.0
+
+
+def test_single_waypoint_walkers_stand_at_it_even_with_loops():
+    """A hallway walker (one waypoint) stands at the corridor's end even with ``walkers_loop``."""
+    crowd = Crowd(corridor_layout([walker([2.0, 0.0], [8.0, 0.0])]), PeopleConfig(), np.random.default_rng(0), DT)
+    run(crowd, 150)
+    assert abs(crowd.positions[0, 0] - 8.0) < 0.35
+    assert np.linalg.norm(crowd.velocities[0]) == 0.0
+
+
 def test_heading_follows_velocity():
     layout = corridor_layout([walker([2.0, -1.0], [8.0, 1.0])])
     crowd = Crowd(layout, PeopleConfig(), np.random.default_rng(0), DT)
