@@ -1,7 +1,9 @@
 # PPO hyperparameters for `usan-gym train --algo ppo` (rl-zoo style: one entry per env id, merged over
 # `default`). Keys: the arguments of stable_baselines3.PPO plus n_timesteps, n_envs, observe,
 # scenario_overrides, normalize / norm_obs_keys / norm_reward / clip_obs (VecNormalize), eval_freq,
-# eval_episodes, checkpoint_freq (env steps, all envs together), final_eval_episodes. Validated by the
+# eval_episodes, checkpoint_freq (env steps, all envs together), final_eval_episodes. learning_rate and
+# clip_range may be rl-zoo linear schedules, `lin_3e-4`: from 3e-4 at the run's start to 0 at its end (a
+# --resume run trains with this file's values, so a stopped run can continue under a schedule). Validated by the
 # models of usan_gym/training/hyperparameters.py: an unknown or badly typed key is an error naming the field
 # and this file.
 default:

@@ -220,6 +220,25 @@ def test_resume_continues_from_a_checkpoint(tmp_path: Path) -> None:
     assert export.episodes == history["episodes"] and export.record["training"]["steps_per_s"] > 0
 
 
+def test_resume_trains_under_the_configs_schedule(tmp_path: Path) -> None:
+    """A run stopped under a constant rate continues under the config's ``lin_`` decay from where it stopped."""
+    common = {"no_image": True, "scenario_overrides": SMALL, "progress_bar": False, "vec_env": "dummy",
+              "final_eval_episodes": 0}
+    first = train(TrainConfig("ppo", "usan/Hallway-v0", out=tmp_path / "a",
+                              config=tiny_config(tmp_path, "ppo", timesteps=128), **common))
+    assert first.model.lr_schedule(0.5) == pytest.approx(3e-4)
+    (checkpoint,) = sorted((tmp_path / "a" / "checkpoints").glob("*.zip"))
+    decaying = tmp_path / "decay.yaml"
+    decaying.write_text(tiny_config(tmp_path, "ppo").read_text() + "  learning_rate: lin_1e-3\n")
+    result = train(TrainConfig("ppo", "usan/Hallway-v0", timesteps=512, out=tmp_path / "b", resume=checkpoint,
+                               config=decaying, **common))
+    assert result.model.num_timesteps == 512
+    # SB3's progress is 1 - steps / total: the resumed run ends at 0 and began at 1 - 128 / 512.
+    assert result.model.lr_schedule(1.0 - 128 / 512) == pytest.approx(7.5e-4)
+    assert result.model._current_progress_remaining == pytest.approx(0.0, abs=1e-9)
+    assert result.record["training"]["hyperparameters"]["learning_rate"] == "lin_1e-3"
+
+
 def test_sb3_agent_is_an_agent_with_every_hook() -> None:
     agent = Sb3Agent.pretrained("ppo", "usan/Hallway-v0", seed=0)
     assert isinstance(agent, BaseAgent) and isinstance(agent, Agent)

@@ -72,7 +72,10 @@ def test_env_entry_merges_policy_kwargs_key_by_key(tmp_path: Path) -> None:
     ("default:\n  policy_kwargs: {activation_fn: sigmoid}\n", "default.policy_kwargs.activation_fn"),
     ("default:\n  policy_kwargs: {net_arch: wide}\n", "default.policy_kwargs.net_arch"),
     ("default:\n  policy_kwargs: {ortho_init: 1}\n", "default.policy_kwargs.ortho_init"),
-    ("default:\n  learning_rate: lin_0.001\n", "default.learning_rate"),
+    ("default:\n  learning_rate: lin_fast\n", "default.learning_rate"),
+    ("default:\n  learning_rate: lin_-0.001\n", "default.learning_rate"),
+    ("default:\n  clip_range: exp_0.2\n", "default.clip_range"),
+    ("default:\n  gamma: lin_0.99\n", "default.gamma"),
     ("default:\n  normalize: 1\n", "default.normalize"),
     ("default:\n  observe: scan\n", "default.observe"),
     ("default:\n  policy: CnnPolicy\n", "default.policy"),
@@ -96,6 +99,17 @@ def test_algorithm_specific_keys_and_strings(tmp_path: Path) -> None:
     path.write_text("default:\n  buffer_size: 100\n")
     with pytest.raises(ConfigError, match=r"field 'default\.buffer_size': unknown key"):
         load_hyperparameters("ppo", "usan/Hallway-v0", path)  # ... nor its replay buffer
+
+
+def test_linear_schedules_fall_from_their_start_to_zero(tmp_path: Path) -> None:
+    path = tmp_path / "ppo.yaml"
+    path.write_text("default:\n  learning_rate: lin_3e-4\n  clip_range: lin_0.2\n  gamma: 0.98\n")
+    hp = load_hyperparameters("ppo", "usan/Hallway-v0", path)
+    assert hp.values["learning_rate"] == "lin_3e-4"  # the record keeps the file's text
+    lr, clip = hp.algo_kwargs["learning_rate"], hp.algo_kwargs["clip_range"]
+    assert [lr(p) for p in (1.0, 0.5, 0.0)] == pytest.approx([3e-4, 1.5e-4, 0.0])
+    assert clip(0.25) == pytest.approx(0.05)
+    assert set(hp.schedule_kwargs) == {"learning_rate", "clip_range"} and hp.algo_kwargs["gamma"] == 0.98
 
 
 def test_unreadable_files_and_unknown_algo(tmp_path: Path) -> None:

@@ -21,8 +21,10 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import numpy as np
 import pydantic
 from stable_baselines3 import PPO, SAC
+from stable_baselines3.common.utils import LinearSchedule
 
 from usan_gym.agents.sb3 import ACTIVATIONS, ALGOS, NO_IMAGE_KEYS
 from usan_gym.config import StrictModel, field_error, read_yaml, validate
@@ -40,6 +42,12 @@ RESERVED_ARGUMENTS: tuple[str, ...] = ("self", "policy", "env", "tensorboard_log
 
 #: Algorithm arguments that may be strings (SAC's ``ent_coef: auto``, ``target_entropy: auto``).
 STRING_ARGUMENTS: tuple[str, ...] = ("ent_coef", "target_entropy")
+
+#: Algorithm arguments that may be a schedule (rl-zoo's ``lin_<initial value>``).
+SCHEDULE_ARGUMENTS: tuple[str, ...] = ("learning_rate", "clip_range", "clip_range_vf")
+
+#: Prefix of a linear schedule: ``lin_3e-4`` falls from 3e-4 at the start of a run to 0 at its end.
+LINEAR_PREFIX: str = "lin_"
 
 #: Observation keys that need the camera (dropped by ``--no-image``).
 IMAGE_KEYS: tuple[str, ...] = ("image", "detections", "detections_mask")
@@ -85,10 +93,39 @@ def _layer_sizes(value: Any) -> Any:
     return value
 
 
+def linear_start(text: str) -> float:
+    """The initial value of a linear schedule ``lin_<value>`` (a positive finite number).
+
+    Raises:
+        ValueError: Not of that form.
+    """
+    try:
+        start = float(text[len(LINEAR_PREFIX):]) if text.startswith(LINEAR_PREFIX) else float("nan")
+    except ValueError:
+        start = float("nan")
+    if not (np.isfinite(start) and start > 0.0):
+        raise ValueError(f"must be a number or a linear schedule '{LINEAR_PREFIX}<positive number>' "
+                         f"(e.g. {LINEAR_PREFIX}3e-4), got {text!r}")
+    return start
+
+
+def sb3_value(name: str, value: Any) -> Any:
+    """The SB3 form of a validated argument: ``lin_x`` becomes a schedule from x (progress 1) to 0 (progress 0).
+
+    SB3 computes the progress as ``1 - num_timesteps / total``, and a resumed run keeps the total of the
+    run it continues, so a schedule goes on where a stopped run left it.
+    """
+    if name in SCHEDULE_ARGUMENTS and isinstance(value, str):
+        return LinearSchedule(start=linear_start(value), end=0.0, end_fraction=1.0)
+    return value
+
+
 def _algorithm_value(value: Any, info: pydantic.ValidationInfo) -> Any:
-    """An SB3 argument: anything YAML holds but a string (schedules are not supported), bar ``ent_coef: auto``."""
-    if isinstance(value, str) and info.field_name not in STRING_ARGUMENTS:
-        raise ValueError(f"must be a number (schedules are not supported), got {value!r}")
+    """An SB3 argument: anything YAML holds but a string, bar ``ent_coef: auto`` and ``lin_x`` schedules."""
+    if isinstance(value, str) and info.field_name in SCHEDULE_ARGUMENTS:
+        linear_start(value)
+    elif isinstance(value, str) and info.field_name not in STRING_ARGUMENTS:
+        raise ValueError(f"must be a number, got {value!r}")
     return value
 
 
@@ -209,8 +246,13 @@ class Hyperparameters:
 
     @property
     def algo_kwargs(self) -> dict[str, Any]:
-        """The SB3 algorithm's constructor arguments the files set."""
-        return {k: v for k, v in self.values.items() if k not in TRAIN_KEYS and k != "policy_kwargs"}
+        """The SB3 algorithm's constructor arguments the files set (schedules as SB3 callables)."""
+        return {k: sb3_value(k, v) for k, v in self.values.items() if k not in TRAIN_KEYS and k != "policy_kwargs"}
+
+    @property
+    def schedule_kwargs(self) -> dict[str, Any]:
+        """The files' learning rate and clip ranges: a resumed run trains with these, not the checkpoint's."""
+        return {k: v for k, v in self.algo_kwargs.items() if k in SCHEDULE_ARGUMENTS}
 
     @property
     def gamma(self) -> float:

@@ -239,7 +239,12 @@ def build_callbacks(p: RunPlan, eval_env: VecEnv, history: dict[str, Any] | None
 
 
 def build_model(p: RunPlan, venv: VecEnv) -> BaseAlgorithm:
-    """A fresh SB3 model on ``venv``, or the checkpoint of ``resume`` (with its VecNormalize statistics)."""
+    """A fresh SB3 model on ``venv``, or the checkpoint of ``resume`` (with its VecNormalize statistics).
+
+    A resumed model trains with the config's learning rate and clip ranges where the config sets them
+    (the training record stores the config, so it stays true), e.g. a run stopped under a constant rate
+    may continue under ``lin_`` decay.
+    """
     cls, tb = algo_class(p.config.algo), str(p.out / "tb")
     if p.config.resume is None:
         model = cls("MultiInputPolicy", venv, seed=p.config.seed, device="cpu", verbose=0, tensorboard_log=tb,
@@ -248,7 +253,7 @@ def build_model(p: RunPlan, venv: VecEnv) -> BaseAlgorithm:
         venv.seed(training_env_seed(p.config.seed))
         return model
     resume = Path(p.config.resume)
-    model = cls.load(str(resume), env=venv, device="cpu", tensorboard_log=tb)
+    model = cls.load(str(resume), env=venv, device="cpu", tensorboard_log=tb, **p.hp.schedule_kwargs)
     # Fresh data worlds after the checkpoint's (the envs' generators are not in the checkpoint).
     venv.seed(training_env_seed(p.config.seed) + int(model.num_timesteps))
     vecnormalize = model.get_vec_normalize_env()
