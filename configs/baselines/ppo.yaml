@@ -44,6 +44,7 @@ usan/MixedContext-v0:
   n_steps: 512            # per env: 2048 steps per rollout with 4 envs
   batch_size: 256
   n_epochs: 10
+  learning_rate: lin_3e-4  # decays to 0 at 2M: under a constant 3e-4 the run collapsed after 1.2M steps
   eval_freq: 100000
   eval_episodes: 10
   checkpoint_freq: 100000
