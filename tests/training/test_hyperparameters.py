@@ -35,9 +35,13 @@ def test_shipped_configs_validate_for_every_env(algo: str) -> None:
 
 def test_algorithm_arguments_and_our_keys_are_apart() -> None:
     hp = load_hyperparameters("ppo", "usan/MixedContext-v0")
-    assert hp.algo_kwargs == {"n_steps": 512, "batch_size": 256, "n_epochs": 10, "learning_rate": 0.0003,
-                              "gamma": 0.99, "gae_lambda": 0.95, "clip_range": 0.2, "ent_coef": 0.0,
-                              "vf_coef": 0.5, "max_grad_norm": 0.5}
+    kwargs = dict(hp.algo_kwargs)
+    learning_rate = kwargs.pop("learning_rate")
+    assert kwargs == {"n_steps": 512, "batch_size": 256, "n_epochs": 10, "gamma": 0.99, "gae_lambda": 0.95,
+                      "clip_range": 0.2, "ent_coef": 0.0, "vf_coef": 0.5, "max_grad_norm": 0.5}
+    # MixedContext's rate is a linear schedule (the shipped run's second phase): 3e-4 at the start, 0 at the end
+    assert hp.values["learning_rate"] == "lin_3e-4" and learning_rate(1.0) == pytest.approx(3e-4)
+    assert learning_rate(0.0) == 0.0
     assert hp.settings.final_eval_episodes == 60 and hp.gamma == 0.99 and hp.settings.n_timesteps == 2_000_000
     assert "social_goal" not in hp.algo_kwargs and not hp.settings.social_goal
     assert hp.policy_kwargs["net_arch"] == {"pi": [64, 64], "vf": [64, 64]}
