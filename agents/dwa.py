@@ -20,7 +20,7 @@ import numpy as np
 from usan_gym.agent import BaseAgent, SensorSpec
 from usan_gym.agents.formation import FormationClassifier
 from usan_gym.agents.localization import integrate_odometry
-from usan_gym.agents.perception import GroupMemory, goal_point
+from usan_gym.agents.perception import GroupMemory, goal_point, tracked_people
 from usan_gym.agents.planner import TrajectoryPlanner
 from usan_gym.agents.scene import Scene, scan_to_points
 from usan_gym.agents.selector import load_selector_config
@@ -73,7 +73,8 @@ class JoinGoal:
             odom: The odometry pose (3,) x [m], y [m], yaw [rad] (the held goal lives in its frame).
         """
         group, members, _ = self.groups.perceive(observation)
-        return self.goals.update(group, members, goal_point(observation["goal"]), odom).pose
+        people, _ = tracked_people(observation)
+        return self.goals.update(group, members, goal_point(observation["goal"]), odom, people).pose
 
     def __call__(self, observation: Mapping[str, np.ndarray], odom: np.ndarray) -> np.ndarray:
         """The join point (2,) [m] in the robot frame when a group / queue is at the goal, else the goal."""

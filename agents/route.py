@@ -61,11 +61,13 @@ def _clearance(point: np.ndarray, scan_points: np.ndarray) -> float:
 
 def detour(goal: np.ndarray, zones: Sequence[PerceivedZone], groups: Sequence[PerceivedGroup],
            queue: np.ndarray | None, scan_points: np.ndarray, standing: np.ndarray | None = None,
-           config: RouteConfig = DEFAULT_ROUTE) -> np.ndarray:
+           config: RouteConfig = DEFAULT_ROUTE, orbit: OrbitSide | None = None) -> np.ndarray:
     """The point to head for: the goal, or a detour round what the straight route would cut through.
 
     Through an activity zone -> behind its person (``detour_clearance`` past the person, away from the
-    object); through an O-space -> round the group's circle on the near side; across a queue (the
+    object); through an O-space -> beside the group's circle on the near side, or, with ``orbit`` (the
+    approach to a social goal), round it (:func:`orbit_point`, the shorter way or the way already taken);
+    across a queue (the
     polyline of its members) -> round the end with more free space; past a standing person closer than
     ``standing_pass`` -> ``detour_clearance`` beside them on the near side (the planner's personal space
     cost ranks below the goal, so without this a person standing on the route is pushed against, and
@@ -80,8 +82,9 @@ def detour(goal: np.ndarray, zones: Sequence[PerceivedZone], groups: Sequence[Pe
         scan_points: (M, 2) laser points, to prefer the open end of a queue.
         standing: (P, 2) standing people (None: none), nearest first or in any order.
         config: The route constants.
+        orbit: Orbit a group's circle, the way round kept from earlier steps (None: pass beside it).
     """
-    point = next((p for p in _social_detours(goal, zones, groups, queue, scan_points, config)
+    point = next((p for p in _social_detours(goal, zones, groups, queue, scan_points, config, orbit)
                   if np.linalg.norm(p) >= config.detour_reached), None)
     if point is not None:
         return point
@@ -90,8 +93,61 @@ def detour(goal: np.ndarray, zones: Sequence[PerceivedZone], groups: Sequence[Pe
     return goal
 
 
+#: [rad] The least angle a waypoint round a group is set ahead of the robot's bearing from the group's
+#: centre. From near the circle the tangent point is the robot's own bearing; a waypoint a fixed angle
+#: ahead still leads it round (and out) instead of through the members beside it.
+ORBIT_STEP: float = np.radians(35.0)
+#: [rad] When the two ways round differ by less than twice this (the goal almost opposite the robot),
+#: the way already taken is kept: the bearings are noisy, and switching sides there sent the robot back
+#: and forth into a member (JoinGroup development seed 700012).
+ORBIT_HYSTERESIS: float = np.radians(30.0)
+
+
+def _bearings(goal: np.ndarray, center: np.ndarray) -> tuple[float, float, float]:
+    """The robot's (origin's) bearing from ``center``, its distance [m], and the goal's bearing minus it [rad]."""
+    robot = -np.asarray(center, dtype=np.float64)
+    robot_angle = float(np.arctan2(robot[1], robot[0]))
+    to_goal = np.asarray(goal, dtype=np.float64) - center
+    delta = float(wrap_angle(np.arctan2(to_goal[1], to_goal[0]) - robot_angle))
+    return robot_angle, float(np.linalg.norm(robot)), delta
+
+
+class OrbitSide:
+    """The way round a group's circle, kept across control steps: +1 anticlockwise, -1 clockwise, 0 none yet."""
+
+    def __init__(self) -> None:
+        self.turn = 0.0
+
+    def choose(self, goal: np.ndarray, center: np.ndarray) -> float:
+        """The way round ``center`` [m] from the robot to ``goal`` [m] (robot frame): +1 or -1, remembered.
+
+        The shorter way, unless the two ways are within :data:`ORBIT_HYSTERESIS` of each other and a way
+        was taken before: then that way.
+        """
+        _, _, delta = _bearings(goal, center)
+        if not (self.turn and abs(delta) > np.pi - ORBIT_HYSTERESIS):
+            self.turn = 1.0 if delta >= 0.0 else -1.0
+        return self.turn
+
+
+def orbit_point(goal: np.ndarray, center: np.ndarray, radius: float, turn: float) -> np.ndarray:
+    """The next waypoint (2,) round a circle of ``radius`` [m] about ``center`` towards ``goal``, robot frame.
+
+    From outside the circle it is the tangent point on the ``turn`` side (+1 anticlockwise), at least
+    :data:`ORBIT_STEP` ahead of the robot's bearing; from inside, the point ``ORBIT_STEP`` ahead on the
+    circle (out and round). Never past the goal's bearing: the last waypoint is the circle's point on the
+    way to the goal, from where the straight route clears the group.
+    """
+    robot_angle, distance, delta = _bearings(goal, center)
+    travel = abs(delta) if delta * turn >= 0.0 else 2.0 * np.pi - abs(delta)
+    tangent = float(np.arccos(min(1.0, radius / max(distance, 1e-9))))
+    angle = robot_angle + turn * min(max(tangent, ORBIT_STEP), travel)
+    return np.asarray(center, dtype=np.float64) + radius * np.array([np.cos(angle), np.sin(angle)])
+
+
 def _social_detours(goal: np.ndarray, zones: Sequence[PerceivedZone], groups: Sequence[PerceivedGroup],
-                    queue: np.ndarray | None, scan_points: np.ndarray, config: RouteConfig) -> Iterator[np.ndarray]:
+                    queue: np.ndarray | None, scan_points: np.ndarray, config: RouteConfig,
+                    orbit: OrbitSide | None) -> Iterator[np.ndarray]:
     """Detour points (2,) for the zones, O-spaces and the queue the straight route conflicts with, in order."""
     clearance = config.detour_clearance
     for polygon, obj, person in zones:
@@ -100,7 +156,9 @@ def _social_detours(goal: np.ndarray, zones: Sequence[PerceivedZone], groups: Se
             yield person + clearance * away / max(float(np.linalg.norm(away)), 1e-9)
     for group in groups:
         closest, dist = closest_point_on_segments(group.center[None], np.array([[np.zeros(2), goal]]))
-        if dist[0] < group.radius + clearance / 2:
+        if dist[0] < group.radius + clearance / 2 and orbit is not None:
+            yield orbit_point(goal, group.center, group.radius + clearance, orbit.choose(goal, group.center))
+        elif dist[0] < group.radius + clearance / 2:
             side = closest[0] - group.center
             if np.linalg.norm(side) < 1e-6:
                 side = np.array([-goal[1], goal[0]])
@@ -258,10 +316,12 @@ class RouteStage:
         self.config = route or RouteConfig()
         self.approach = SocialApproach(approach)
         self.social_detours = social_detours
+        self.orbit = OrbitSide()
 
     def reset(self) -> None:
         """A new episode."""
         self.approach.reset()
+        self.orbit = OrbitSide()
 
     def plan(self, percept: Percept, social: np.ndarray | None, objectives: Collection[str]) -> Route:
         """The route to the social goal (3,) or, without one, to the goal, given the selected objectives."""
@@ -270,7 +330,8 @@ class RouteStage:
         target = None if social is None else self.approach.target(social)
         if target is not None and not self.approach.staged and self.social_detours:
             # On the way to the staging point, go round the group's circle and its members, not through.
-            point = detour(target[:2], [], groups, None, percept.scan_points, standing=percept.people, config=cfg)
+            point = detour(target[:2], [], groups, None, percept.scan_points, standing=percept.people, config=cfg,
+                           orbit=self.orbit)
             target = np.array([point[0], point[1], target[2]])
         if target is not None:  # the planner drives to the social goal itself (see navigation_target)
             return Route(waypoint=target[:2], target=target)

@@ -190,6 +190,10 @@ class SocialGoalFilter:
                 self._pending, self._count = new, (self._count + 1 if same else 1)
                 if self._count >= cfg.confirm:
                     self.goal, self._pending, self._count = new, None, 0
+        return self.held(odom)
+
+    def held(self, odom: np.ndarray) -> np.ndarray | None:
+        """The held goal (3,) in the robot frame of the odometry pose ``odom`` (3,), or None; changes nothing."""
         if self.goal is None:
             return None
         local = world_to_frame(self.goal[:2], odom)
@@ -209,8 +213,32 @@ class SocialGoal:
     pose: np.ndarray | None
 
 
+def follow_tail(held: np.ndarray, spacing: float, people: np.ndarray, gate: float,
+                max_range: float = np.inf) -> np.ndarray | None:
+    """A queue goal (3,) re-estimated from its tail person alone, or None.
+
+    The held goal faces the queue, so its tail person stands ``spacing`` [m] ahead of it along its yaw;
+    the tracked person (P, 2) nearest that point is taken for them, and the goal is ``spacing`` behind
+    that person, with the held yaw (robot frame throughout). None when nobody is within ``gate`` [m] of
+    that point, or the held goal is farther than ``max_range`` [m] from the robot.
+    """
+    if not len(people) or gate <= 0.0 or np.linalg.norm(held[:2]) > max_range:
+        return None
+    facing = np.array([np.cos(held[2]), np.sin(held[2])])
+    distances = np.linalg.norm(people - (held[:2] + spacing * facing), axis=1)
+    nearest = int(np.argmin(distances))
+    if distances[nearest] > gate:
+        return None
+    point = people[nearest] - spacing * facing
+    return np.array([point[0], point[1], float(held[2])])
+
+
 class SocialGoals:
     """The social goal stage: :func:`join_goal` through a :class:`SocialGoalFilter`.
+
+    A queue goal also follows the queue's tail person while the queue is not perceived
+    (:func:`follow_tail`, ``tail_gate``): standing behind the tail, the robot sees only that person (they
+    hide the others from the laser), and the queue keeps moving as its head is served.
 
     Args:
         join_goal_distance: See :func:`join_goal` [m].
@@ -220,13 +248,33 @@ class SocialGoals:
     def __init__(self, join_goal_distance: float, config: SocialGoalFilterConfig | None = None) -> None:
         self.join_goal_distance = float(join_goal_distance)
         self.filter = SocialGoalFilter(config)
+        self.reset()
 
     def reset(self) -> None:
         """Forget the held goal (a new episode)."""
         self.filter.reset()
+        self._queue_spacing: float | None = None  # [m] goal to tail person of the last queue estimate
 
     def update(self, group: Context | None, members: np.ndarray | None, goal: np.ndarray,
-               odom: np.ndarray) -> SocialGoal:
-        """This step's social goal from the perceived group (robot frame) and the odometry pose (3,)."""
+               odom: np.ndarray, people: np.ndarray | None = None) -> SocialGoal:
+        """This step's social goal from the perceived group (robot frame) and the odometry pose (3,).
+
+        Args:
+            group: The perceived group context (None: no group this step).
+            members: (n, 2) its members [m], robot frame.
+            goal: (2,) the navigation goal [m], robot frame.
+            odom: (3,) the odometry pose x [m], y [m], yaw [rad].
+            people: (P, 2) every tracked person [m], robot frame, for :func:`follow_tail` (None: not followed).
+        """
         estimate = join_goal(group, members, goal, self.join_goal_distance)
-        return SocialGoal(estimate, self.filter.update(estimate, odom))
+        if estimate is not None:
+            is_queue = group is Context.QUEUE
+            self._queue_spacing = float(np.min(np.linalg.norm(members - estimate[:2], axis=1))) if is_queue else None
+        elif people is not None and self._queue_spacing is not None and self.filter.goal is not None:
+            cfg = self.filter.config
+            estimate = follow_tail(self.filter.held(odom), self._queue_spacing,
+                                   np.asarray(people, dtype=np.float64).reshape(-1, 2), cfg.tail_gate, cfg.tail_range)
+        pose = self.filter.update(estimate, odom)
+        if pose is None:
+            self._queue_spacing = None
+        return SocialGoal(estimate, pose)

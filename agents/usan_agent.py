@@ -174,7 +174,7 @@ class UsanAgent(BaseAgent):
         selection = select(has_social_goal=True)
         joining = "social_goal" in selection.objectives
         social = self.social_goals.update(selection.group_context if joining else None, percept.group_members,
-                                          percept.goal, percept.odom)
+                                          percept.goal, percept.odom, percept.people)
         if social.pose is None and joining:
             selection = select(has_social_goal=False)
         return selection, social

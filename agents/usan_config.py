@@ -140,6 +140,14 @@ class SocialGoalFilterConfig(AgentModel):
     """Consecutive agreeing estimates (within jump / 2 of each other) that accept a jump."""
     missing: PositiveInt = 50
     """Control steps in a row without an estimate after which the goal is forgotten."""
+    tail_gate: NonNegativeFloat = 0.6
+    """A held queue goal follows a tracked person within this of where its tail person stands [m] while the
+    queue itself is not perceived (0: off). Right behind the tail, the tail person hides the rest of the
+    queue from the laser, and the queue moves on as its head is served."""
+    tail_range: PositiveFloat = 1.5
+    """... and only while the held goal is this near the robot [m]: the case of a robot right behind the
+    tail. Farther out, a "queue" that is no longer seen may have been walkers passing, and following one
+    of them would lead the robot round the room."""
 
 
 class RouteConfig(AgentModel):

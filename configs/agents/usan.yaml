@@ -67,6 +67,8 @@ social_goal_filter:          # holds the social goal steady in the odometry fram
   jump: 0.8                  # [m] farther than this from the held goal, an estimate is a jump
   confirm: 5                 # consecutive agreeing estimates (within jump / 2) that accept a jump
   missing: 50                # control steps without an estimate before the goal is forgotten (a dissolved queue)
+  tail_gate: 0.6             # [m] unseen queue: the held goal follows a tracked person this near its tail person's place (0: off)
+  tail_range: 1.5            # [m] ... only while the held goal is this near the robot (right behind the tail)
 route:                       # route-level detours, checked before the local planner (it sees 1.7 s ahead)
   detour_clearance: 1.2      # [m] detours pass this far beyond a person / a group's circle / a queue's end
   detour_samples: 50         # points along the straight route tested against an activity zone

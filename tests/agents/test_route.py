@@ -5,11 +5,14 @@ import pytest
 
 from usan_gym.agents.perception import PerceivedZone, Percept, activity_zone
 from usan_gym.agents.route import (
+    ORBIT_STEP,
+    OrbitSide,
     Route,
     RouteStage,
     SocialApproach,
     detour,
     free_lengths,
+    orbit_point,
     round_obstacles,
     without_legs,
 )
@@ -49,6 +52,60 @@ def test_detour_goes_behind_a_spectator_and_round_a_group() -> None:
     assert np.array_equal(detour(ahead, [_zone(obj, person)], [], None, NONE), ahead)
     farther = [_zone(obj + 1.0, person + 1.0)]  # not reached yet: detour
     assert np.linalg.norm(detour(ahead + 1.0, farther, [], None, NONE) - [1.0, 1.0]) < 1e-9
+
+
+def _bearing(point: np.ndarray, center: np.ndarray) -> float:
+    return float(np.arctan2(point[1] - center[1], point[0] - center[0]))
+
+
+def test_orbit_point_is_the_tangent_point_from_afar_and_a_step_round_from_near() -> None:
+    center, radius = np.array([4.0, 0.0]), 2.0
+    goal = np.array([8.0, 0.5])  # beyond the group: the way round anticlockwise passes below it
+    far = orbit_point(goal, center, radius, 1.0)
+    assert np.linalg.norm(far - center) == pytest.approx(radius)
+    assert np.dot(far, far - center) == pytest.approx(0.0, abs=1e-9)  # tangent: the radius is normal to the sight line
+    assert far[1] < 0.0  # anticlockwise round the centre from the robot's side (bearing pi) goes below
+    assert orbit_point(goal, center, radius, -1.0)[1] > 0.0
+    # the robot beside a member, inside the ring: the waypoint is ORBIT_STEP further round, out on the ring
+    near_center = np.array([1.0, 0.2])
+    point = orbit_point(goal, near_center, radius, 1.0)
+    robot_bearing = _bearing(np.zeros(2), near_center)
+    assert np.linalg.norm(point - near_center) == pytest.approx(radius)
+    assert _bearing(point, near_center) - robot_bearing == pytest.approx(ORBIT_STEP)
+    # never past the goal's bearing: close to it, the waypoint is the ring's point towards the goal
+    ring_center = np.array([0.0, 1.0])
+    goal_20_deg_on = ring_center + 3.0 * np.array([np.cos(np.radians(-70.0)), np.sin(np.radians(-70.0))])
+    last = orbit_point(goal_20_deg_on, ring_center, 1.0, 1.0)
+    assert _bearing(last, ring_center) == pytest.approx(np.radians(-70.0))
+    assert np.linalg.norm(last - ring_center) == pytest.approx(1.0)
+
+
+def test_orbit_side_takes_the_shorter_way_and_keeps_it_when_the_ways_are_alike() -> None:
+    center = np.array([3.0, 0.0])
+    side = OrbitSide()
+    # the robot on the centre's west (bearing pi): anticlockwise goes by the south
+    assert side.choose(np.array([6.0, -1.5]), center) == 1.0  # goal south-east: anticlockwise is shorter
+    assert side.choose(np.array([6.0, 0.3]), center) == 1.0  # nearly opposite: the way taken is kept
+    assert side.choose(np.array([4.0, 2.0]), center) == -1.0  # clearly shorter the other way: switch
+    assert OrbitSide().choose(np.array([6.0, 0.3]), center) == -1.0  # no memory: the shorter way (by the north)
+
+
+def test_route_stage_goes_round_a_group_it_already_is_beside() -> None:
+    # JoinGroup development seed 700012 at t = 6 s (world frame shifted to the robot): the robot beside member
+    # `member`, on the far side of the group from the social goal. The old detour point lay beyond that
+    # member (the straight line to it passed 0.25 m from their centre); the robot pushed against them 20 s.
+    stage = RouteStage()
+    group = PerceivedGroup(np.array([1.19, 0.66]), 1.26)
+    member = np.array([-0.03, 0.61])
+    social = np.array([1.54, 1.87, -1.88])  # the free slot, facing the centre
+    route = stage.plan(_percept(goal=(1.19, 0.66), people=[member], o_space=group, group=Context.O_FORMATION),
+                       social, ("goal", "o_space", "social_goal"))
+    waypoint = route.waypoint
+    assert np.linalg.norm(waypoint - group.center) == pytest.approx(group.radius + ROUTE.detour_clearance)
+    turned = np.arctan2(*(waypoint - group.center)[::-1]) - np.arctan2(*(-group.center)[::-1])
+    assert abs(np.arctan2(np.sin(turned), np.cos(turned))) == pytest.approx(ORBIT_STEP)  # out and a step round
+    along = np.clip(member @ waypoint / (waypoint @ waypoint), 0.0, 1.0)
+    assert np.linalg.norm(member - along * waypoint) > 0.45  # past the member, not through them
 
 
 def test_detour_rounds_a_queue_at_its_open_end() -> None:

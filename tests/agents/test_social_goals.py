@@ -5,6 +5,7 @@ from usan_gym.agents.social_goals import (
     SocialGoal,
     SocialGoalFilter,
     SocialGoals,
+    follow_tail,
     group_circle,
     group_join_pose,
     join_goal,
@@ -159,3 +160,39 @@ def test_social_goals_stage_filters_the_join_goal() -> None:
     assert held.estimate is None and np.allclose(held.pose, out.pose)
     stage.reset()
     assert stage.update(None, None, np.array([4.5, 0.0]), np.zeros(3)).pose is None
+
+
+def test_follow_tail_reestimates_the_goal_behind_the_tail_person() -> None:
+    held = np.array([2.0, 0.0, 0.0])  # facing +x: the tail person stands 0.9 m ahead, at (2.9, 0)
+    people = np.array([[3.2, 0.2], [6.0, 3.0]])  # the tail stepped 0.3 m on (the head was served); a passer-by
+    assert follow_tail(held, 0.9, people, 0.6) == pytest.approx([2.3, 0.2, 0.0])
+    assert follow_tail(held, 0.9, np.array([[4.0, 0.0]]), 0.6) is None  # nobody near the tail's place
+    assert follow_tail(held, 0.9, people, 0.0) is None  # off
+    assert follow_tail(held, 0.9, np.zeros((0, 2)), 0.6) is None
+    assert follow_tail(held, 0.9, people, 0.6, max_range=1.5) is None  # the robot not at the tail: not followed
+
+
+def test_social_goals_follow_a_queue_whose_tail_hides_the_rest() -> None:
+    # JoinQueue development seed 700009: behind the tail, the tracker saw only the tail person; the held
+    # goal was forgotten after `missing` steps while the queue moved on, and the robot timed out.
+    queue = np.array([[2.8, 0.0], [1.8, 0.0], [0.8, 0.0]])  # the machine at (3.8, 0); the robot just behind the tail
+    machine, odom = np.array([3.8, 0.0]), np.zeros(3)
+    stage = SocialGoals(2.0)
+    first = stage.update(Context.QUEUE, queue, machine, odom, queue)
+    assert first.pose[:2] == pytest.approx([-0.2, 0.0])
+    tail = queue[-1].copy()
+    for _ in range(FILTER.missing + 10):  # the queue unseen longer than `missing`, its tail moving on
+        tail += np.array([0.01, 0.0])
+        out = stage.update(None, None, machine, odom, tail[None])
+    assert out.pose is not None and out.pose[0] == pytest.approx(tail[0] - 1.0, abs=0.05)
+    without_people = SocialGoals(2.0)  # the old rule: held, then forgotten
+    without_people.update(Context.QUEUE, queue, machine, odom, queue)
+    for _ in range(FILTER.missing):
+        gone = without_people.update(None, None, machine, odom)
+    assert gone.pose is None
+    group = SocialGoals(2.0)  # an O-formation's slot does not follow anybody
+    group.update(Context.O_FORMATION, _ring([4.0, 0.0], 1.2, [0.0, 120.0, 240.0]), np.array([4.0, 0.0]), odom)
+    ring_slot = group.filter.goal.copy()
+    for _ in range(FILTER.missing):
+        lost = group.update(None, None, np.array([4.0, 0.0]), odom, np.array([[5.2, 0.0]]))
+    assert lost.pose is None and ring_slot is not None

@@ -18,6 +18,7 @@ from usan_gym.envs.tracking import (
     MAX_TRACK_GAP,
     PeopleTracker,
     WallSight,
+    _body_boxes,
     associate,
     clutter_points,
     detection_scores,
@@ -724,3 +725,22 @@ def test_bad_sensor_values_name_field_and_file(tmp_path, patch, field, words):
         load_scenario(path)
     message = str(err.value)
     assert f"'{field}'" in message and str(path) in message and words in message
+
+
+def test_body_boxes_match_a_per_body_reference() -> None:
+    rng = np.random.default_rng(3)
+    for trial in range(40):
+        n = int(rng.integers(1, 80))
+        body_class = rng.integers(-1, 3, n)
+        seg = rng.integers(-1, n + 4, (48, 64))  # ids beyond the table and -1 are not detectable
+        if trial % 2:
+            seg = np.where(rng.random(seg.shape) < 0.8, -1, seg)
+        classes, counts, bounds, bodies = _body_boxes(seg, body_class)
+        expected = [b for b in range(n) if body_class[b] >= 0 and np.any(seg == b)]
+        assert bodies.tolist() == expected
+        for k, b in enumerate(expected):
+            rows, cols = np.nonzero(seg == b)
+            assert classes[k] == body_class[b] and counts[k] == len(rows)
+            assert bounds[k].tolist() == [cols.min(), cols.max(), rows.min(), rows.max()]
+    empty = _body_boxes(np.full((8, 8), -1), np.array([0, 1]))
+    assert all(len(x) == 0 for x in empty)
