@@ -732,8 +732,8 @@ def _body_boxes(
     """Per detectable body in the buffer: class, pixel count and inclusive pixel bounds.
 
     Vectorized over the pixels with bincount and a body-by-column (and body-by-row) presence table:
-    the buffer is small (64 x 64) and body ids are few, so this is about 5x faster than ``np.unique``
-    with ``minimum.at`` (measured on random buffers; the result is the same to the last bit).
+    the buffer is small (64 x 64) and body ids are few, so this is faster than ``np.unique`` with
+    ``minimum.at`` (1.3-1.6x on ArtGallery camera frames, 5x on random buffers; the same result).
 
     Returns:
         classes (B,), counts (B,), bounds (B, 4) as [col_min, col_max, row_min, row_max], body ids (B,);
