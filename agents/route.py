@@ -156,13 +156,15 @@ def _social_detours(goal: np.ndarray, zones: Sequence[PerceivedZone], groups: Se
             yield person + clearance * away / max(float(np.linalg.norm(away)), 1e-9)
     for group in groups:
         closest, dist = closest_point_on_segments(group.center[None], np.array([[np.zeros(2), goal]]))
-        if dist[0] < group.radius + clearance / 2 and orbit is not None:
+        if dist[0] >= group.radius + clearance / 2:
+            continue
+        if orbit is not None:
             yield orbit_point(goal, group.center, group.radius + clearance, orbit.choose(goal, group.center))
-        elif dist[0] < group.radius + clearance / 2:
-            side = closest[0] - group.center
-            if np.linalg.norm(side) < 1e-6:
-                side = np.array([-goal[1], goal[0]])
-            yield group.center + (group.radius + clearance) * side / np.linalg.norm(side)
+            continue
+        side = closest[0] - group.center
+        if np.linalg.norm(side) < 1e-6:
+            side = np.array([-goal[1], goal[0]])
+        yield group.center + (group.radius + clearance) * side / np.linalg.norm(side)
     if queue is not None and len(queue) >= 2:
         order = np.argsort(queue @ queue_axis(queue))
         line = queue[order]
@@ -316,7 +318,7 @@ class RouteStage:
         self.config = route or RouteConfig()
         self.approach = SocialApproach(approach)
         self.social_detours = social_detours
-        self.orbit = OrbitSide()
+        self.reset()
 
     def reset(self) -> None:
         """A new episode."""
