@@ -172,10 +172,31 @@ def goal_cost(rollout: Rollout, scene: Scene, params: ObjectiveParams) -> np.nda
 
     The target is the social goal when the scene has one (so that a goal observation pointing at a
     group's centre or a queue's machine is not taken literally), else ``Scene.goal`` with
-    ``Scene.goal_yaw``.
+    ``Scene.goal_yaw``; a goal with ``Scene.goal_pass_radius`` is passed through (:func:`_pass_through`).
     """
     target, yaw = navigation_target(scene)
-    return pose_error(rollout.end, target, yaw, params)
+    cost = pose_error(rollout.end, target, yaw, params)
+    if scene.social_goal is None and scene.goal_pass_radius is not None:
+        cost = _pass_through(rollout, target, scene.goal_pass_radius, cost)
+    return cost
+
+
+def _pass_through(rollout: Rollout, target: np.ndarray, radius: float, end_cost: np.ndarray) -> np.ndarray:
+    """Goal costs (N,) [m] for a goal that is reached on the way (``Scene.goal_pass_radius``).
+
+    A trajectory entering the radius at time ``t`` costs ``-v_ref (T - t)`` (the distance it could still
+    cover, ``v_ref`` the fastest sample's speed), the others their ``end_cost``: the earliest arrival wins,
+    where the end pose error alone had the robot brake to stop at the goal's centre (about 2 s per goal,
+    when the task is done on entering its radius).
+    """
+    dist = np.hypot(*(rollout.xy - target).transpose(2, 0, 1))  # (N, T)
+    inside = dist <= radius
+    reached = inside.any(axis=1)
+    if not reached.any():
+        return end_cost
+    first = rollout.times[np.argmax(inside, axis=1)]
+    v_ref = max(float(np.abs(rollout.samples[:, 0]).max()), 1e-3)
+    return np.where(reached, -v_ref * (rollout.times[-1] - first), end_cost)
 
 
 def path_cost(rollout: Rollout, scene: Scene, params: ObjectiveParams) -> np.ndarray:

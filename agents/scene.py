@@ -80,6 +80,8 @@ class Scene:
             the planner predicts people at constant velocity).
         goal: (2,) navigation goal point [m].
         goal_yaw: Optional desired final heading [rad] at the goal.
+        goal_pass_radius: Optional radius [m] within which the goal counts as reached on the way (a goal
+            to pass through, no stop: :func:`~usan_gym.agents.objectives.goal_cost`); None: stop at it.
         social_goal: Optional (3,) social goal pose x [m], y [m], yaw [rad] (a slot on a group's circle,
             the tail of a queue).
         activity_zones: (4, 2) polygons [m] that should not be entered (person-object zones).
@@ -92,6 +94,7 @@ class Scene:
     people_positions: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     people_velocities: np.ndarray | None = None
     goal_yaw: float | None = None
+    goal_pass_radius: float | None = None
     social_goal: np.ndarray | None = None
     activity_zones: list[np.ndarray] = field(default_factory=list)
     corridor: CorridorEstimate | None = None
@@ -111,6 +114,10 @@ class Scene:
             )
         if self.goal_yaw is not None:
             self.goal_yaw = float(_vector(self.goal_yaw, "goal_yaw", 1)[0])
+        if self.goal_pass_radius is not None:
+            self.goal_pass_radius = float(_vector(self.goal_pass_radius, "goal_pass_radius", 1)[0])
+            if self.goal_pass_radius <= 0:
+                raise ValueError(f"Scene.goal_pass_radius must be positive, got {self.goal_pass_radius}")
         if self.social_goal is not None:
             self.social_goal = _vector(self.social_goal, "social_goal", 3)
         zones = [_points(z, "activity_zones[i]") for z in self.activity_zones]

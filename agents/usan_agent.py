@@ -52,15 +52,17 @@ def build_context_filter(config: UsanConfig, dt: float) -> ContextFilter:
     return ContextFilter(cf.confusion, config.perception.cnn_every * dt, cf.dwell_time, cf.floor, cf.evidence_weight)
 
 
-def build_scene(percept: Percept, route: Route, objectives: tuple[str, ...]) -> Scene:
+def build_scene(percept: Percept, route: Route, objectives: tuple[str, ...],
+                goal_pass_radius: float | None = None) -> Scene:
     """The planner's scene: the percept's geometry, the route's waypoint and target.
 
     Every perceived activity zone and O-space is in the scene (an objective that is off ignores them);
-    the corridor is estimated only when ``right_side`` is on.
+    the corridor is estimated only when ``right_side`` is on; the waypoint is passed through within
+    ``goal_pass_radius`` [m] (``route.goal_pass_radius``; None: stopped on).
     """
     return Scene(
         scan_points=percept.scan_points, goal=route.waypoint, people_positions=percept.people,
-        people_velocities=percept.velocities, social_goal=route.target,
+        people_velocities=percept.velocities, social_goal=route.target, goal_pass_radius=goal_pass_radius,
         activity_zones=[zone.polygon for zone in percept.zones],
         corridor=estimate_corridor(percept.scan_points, percept.goal) if "right_side" in objectives else None,
         groups=[] if percept.o_space is None else [percept.o_space],
@@ -154,7 +156,7 @@ class UsanAgent(BaseAgent):
         percept = self.perception.perceive(observation, self._info)
         selection, social = self._select(percept)
         route = self.route.plan(percept, social.pose, selection.objectives)
-        scene = build_scene(percept, route, selection.objectives)
+        scene = build_scene(percept, route, selection.objectives, self._goal_pass_radius(percept, route))
         action, plan = self._act(scene, np.asarray(observation["velocity"], dtype=np.float64), selection, social.pose)
         self._last = self._trace(percept, selection, plan)
         self._step += 1
@@ -179,6 +181,16 @@ class UsanAgent(BaseAgent):
             selection = select(has_social_goal=False)
         return selection, social
 
+    def _goal_pass_radius(self, percept: Percept, route: Route) -> float | None:
+        """``route.goal_pass_radius``, or None (stop on the waypoint) with a person near it or a social target."""
+        config = self.config.route
+        if route.target is not None:
+            return None
+        people = percept.people
+        if len(people) and np.hypot(*(people - route.waypoint).T).min() < config.goal_pass_clearance:
+            return None
+        return config.goal_pass_radius
+
     def _act(self, scene: Scene, velocity: np.ndarray, selection: Selection, social: np.ndarray | None
              ) -> tuple[np.ndarray, PlanRecord | None]:
         """The planner stage, with the approach's final turn on the spot and its stall escape."""
@@ -189,7 +201,8 @@ class UsanAgent(BaseAgent):
             return self.limits.normalize(0.0, approach.arrival_turn(social, self.limits.omega_max)), None
         if social is not None and approach.take_escape_step():
             # Stalled facing the slot's heading with a person in the way: go for the point first.
-            scene = dataclasses.replace(scene, goal=scene.social_goal[:2], goal_yaw=None, social_goal=None)
+            scene = dataclasses.replace(scene, goal=scene.social_goal[:2], goal_yaw=None, social_goal=None,
+                                        goal_pass_radius=None)
             objectives = tuple(n for n in objectives if n != "social_goal")
         plan = self.planner.plan(scene, velocity, objectives, weights=selection.weights, method=self.method)
         approach.update_stall(float(velocity[0]), social is not None)

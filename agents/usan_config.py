@@ -175,6 +175,13 @@ class RouteConfig(AgentModel):
     """Headings tried round the robot (72: 5 degrees apart)."""
     leg_radius: PositiveFloat = 0.45
     """Scan points this close to a tracked person are that person's legs [m]."""
+    goal_pass_radius: PositiveFloat = 0.2
+    """Without a social goal the route's waypoint counts as reached within this: the planner drives through
+    it instead of braking to stop on it (pass tasks end, and tour waypoints advance, on entering the goal
+    radius, 0.3 m by default) [m]."""
+    goal_pass_clearance: PositiveFloat = 2.0
+    """... unless a tracked person stands within this of the waypoint: a goal among people may be theirs to join
+    (JoinGroup's goal is the group's centre until the group is perceived) [m]."""
 
 
 class ApproachConfig(AgentModel):

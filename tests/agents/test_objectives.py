@@ -296,3 +296,27 @@ def test_params_validation():
         ObjectiveParams(ps_sigma=0.0)
     with pytest.raises(ValueError):
         ObjectiveParams(margin=-0.1)
+
+
+def _straight_rollouts(speeds, horizon=1.7, dt=0.1) -> Rollout:
+    """Straight trajectories along +x at constant ``speeds`` [m/s] over ``horizon`` [s]."""
+    t = np.arange(1, int(round(horizon / dt)) + 1) * dt
+    speeds = np.asarray(speeds, dtype=float)
+    poses = np.zeros((len(speeds), len(t), 3))
+    poses[:, :, 0] = speeds[:, None] * t[None]
+    return Rollout(samples=np.stack([speeds, np.zeros_like(speeds)], axis=1), poses=poses, times=t, dt=dt)
+
+
+def test_a_goal_to_pass_through_is_not_braked_for():
+    ro = _straight_rollouts([0.2, 0.6, 1.0, 1.2])  # end points 0.34, 1.02, 1.7 and 2.04 m ahead
+    stop = OBJECTIVES["goal"](ro, Scene(scan_points=[], goal=[1.0, 0.0]))
+    assert np.argmin(stop) == 1  # the end pose error brakes to end on the goal
+    passing = OBJECTIVES["goal"](ro, Scene(scan_points=[], goal=[1.0, 0.0], goal_pass_radius=0.2))
+    assert np.argmin(passing) == 3 and np.all(np.diff(passing[1:]) < 0)  # the earliest arrival wins
+    assert passing[0] == pytest.approx(stop[0])  # never reaches it: the end pose error as before
+    assert np.all(passing[1:] <= 0.0)
+    # a social goal is stopped on whatever the radius
+    social = Scene(scan_points=[], goal=[1.0, 0.0], social_goal=[1.0, 0.0, 0.0], goal_pass_radius=0.2)
+    assert np.argmin(OBJECTIVES["goal"](ro, social)) == 1
+    with pytest.raises(ValueError, match="goal_pass_radius"):
+        Scene(scan_points=[], goal=[1.0, 0.0], goal_pass_radius=0.0)

@@ -87,6 +87,28 @@ def test_build_scene_takes_the_route_and_estimates_the_corridor_only_for_right_s
     assert build_scene(percept, route, ("goal",)).corridor is None
 
 
+def test_the_waypoint_is_passed_through_only_away_from_people_and_social_goals() -> None:
+    agent = UsanAgent(context_source="oracle")
+    radius = agent.config.route.goal_pass_radius
+    clearance = agent.config.route.goal_pass_clearance
+
+    def percept(people: list[list[float]]) -> Percept:
+        people_xy = np.asarray(people, dtype=float).reshape(-1, 2)
+        return Percept(
+            scan_points=np.zeros((0, 2)), goal=np.array([4.0, 0.0]), people=people_xy,
+            velocities=np.zeros_like(people_xy), visual_context=Context.OTHER, visual_confidence=1.0,
+            probs=np.full(4, 0.25), group_context=None, group_members=None, group_confidence=0.0, o_space=None,
+            zones=(), odom=np.zeros(3))
+
+    route = Route(waypoint=np.array([4.0, 0.0]), target=None)
+    assert agent._goal_pass_radius(percept([]), route) == radius
+    assert agent._goal_pass_radius(percept([[4.0, clearance + 0.1]]), route) == radius
+    assert agent._goal_pass_radius(percept([[4.0, clearance - 0.1]]), route) is None  # a goal among people
+    joining = Route(waypoint=np.array([4.0, 0.0]), target=np.array([4.0, 0.0, 0.0]))
+    assert agent._goal_pass_radius(percept([]), joining) is None
+    assert build_scene(percept([]), route, ("goal",), radius).goal_pass_radius == radius
+
+
 def test_usan_agent_imports_without_pybullet() -> None:
     code = ("import sys; sys.modules['pybullet'] = None; import usan_gym.agents.usan_agent, usan_gym.agents.planner;"
             "print('ok')")
