@@ -187,7 +187,8 @@ def _pass_through(rollout: Rollout, target: np.ndarray, radius: float, end_cost:
     A trajectory entering the radius at time ``t`` costs ``-v_ref (T - t)`` (the distance it could still
     cover, ``v_ref`` the fastest sample's speed), the others their ``end_cost``: the earliest arrival wins,
     where the end pose error alone had the robot brake to stop at the goal's centre (about 2 s per goal,
-    when the task is done on entering its radius).
+    when the task is done on entering its radius). A goal passed through has no heading: ``Scene.goal_yaw``
+    is not used. Entry is tested at the rollout's sample times only.
     """
     dist = np.hypot(*(rollout.xy - target).transpose(2, 0, 1))  # (N, T)
     inside = dist <= radius
@@ -490,7 +491,8 @@ def social_goal_cost(rollout: Rollout, scene: Scene, params: ObjectiveParams) ->
 OBJECTIVES: dict[str, Objective] = {
     o.name: o
     for o in (
-        Objective("goal", goal_cost, "m", "end pose distance + heading error to the (social) goal"),
+        Objective("goal", goal_cost, "m",
+                  "end pose distance + heading error to the (social) goal; earliest entry for a goal passed through"),
         Objective("path", path_cost, "m", "end point distance from the straight segment robot -> goal"),
         Objective("obstacle", obstacle_cost, "1/m", "inverse gap to the nearest scan point along the trajectory"),
         Objective("personal_space", personal_space_cost, "1", "asymmetric Gaussians of predicted people"),

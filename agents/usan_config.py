@@ -180,8 +180,8 @@ class RouteConfig(AgentModel):
     it instead of braking to stop on it (pass tasks end, and tour waypoints advance, on entering the goal
     radius, 0.3 m by default) [m]."""
     goal_pass_clearance: PositiveFloat = 2.0
-    """... unless a tracked person stands within this of the waypoint: a goal among people may be theirs to join
-    (JoinGroup's goal is the group's centre until the group is perceived) [m]."""
+    """A waypoint with a tracked person within this is stopped on, not passed through: a goal among people may
+    be theirs to join (JoinGroup's goal is the group's centre until the group is perceived) [m]."""
 
 
 class ApproachConfig(AgentModel):

@@ -82,7 +82,7 @@ route:                       # route-level detours, checked before the local pla
   gap_headings: 72           # headings tried round the robot (72: 5 degrees apart)
   leg_radius: 0.45           # [m] scan points this close to a tracked person are that person's legs
   goal_pass_radius: 0.2      # [m] no social goal: the waypoint is reached within this and driven through, not stopped on (tasks' goal_radius: 0.3)
-  goal_pass_clearance: 2.0   # [m] ... unless a tracked person is within this of the waypoint (a goal among people may be a group to join)
+  goal_pass_clearance: 2.0   # [m] a waypoint with a tracked person this close is stopped on (a goal among people may be a group to join)
 approach:                    # the approach to a social goal (a group's free slot, a queue's tail)
   stage_distance: 1.0        # [m] staging point this far out along the goal's facing direction, reached first
   stage_radius: 0.45         # [m] the staging point is reached within this distance
