@@ -151,10 +151,12 @@ class SocialGoalFilter:
     """Holds a social goal steady in the odometry frame against tracker flicker.
 
     A group seen partly (a missed member, an occlusion) gives a goal that jumps. New estimates within
-    ``jump`` of the held goal are blended in (exponential average, rate ``alpha``); a jump is accepted
-    only after ``confirm`` consecutive estimates agree on it. Without an estimate the goal is held, for
-    at most ``missing`` updates in a row: a queue that has dissolved (everyone served) must not keep
-    the robot waiting at its old tail.
+    ``jump`` of the held goal are blended in (exponential average, rate ``alpha``); a jump, and the first
+    goal, are accepted only after ``confirm`` consecutive estimates agree on them: a group perceived for
+    one frame (walkers passing close, their new tracks' velocities not yet settled, read as a queue) is
+    not a goal, which, held for ``missing`` updates, sent the robot 5 s off its way (Other development
+    seed 6). Without an estimate the goal is held, for at most ``missing`` updates in a row: a queue
+    that has dissolved (everyone served) must not keep the robot waiting at its old tail.
 
     Args:
         config: ``usan.yaml``'s ``social_goal_filter`` section (default: the shipped values).
@@ -179,9 +181,7 @@ class SocialGoalFilter:
             self.reset()
         if estimate is not None:
             new = np.array([*frame_to_world(estimate[:2], odom), float(wrap_angle(estimate[2] + odom[2]))])
-            if self.goal is None:
-                self.goal = new
-            elif np.linalg.norm(new[:2] - self.goal[:2]) < cfg.jump:
+            if self.goal is not None and np.linalg.norm(new[:2] - self.goal[:2]) < cfg.jump:
                 self._pending, self._count = None, 0
                 self.goal[:2] += cfg.alpha * (new[:2] - self.goal[:2])
                 self.goal[2] = float(wrap_angle(self.goal[2] + cfg.alpha * wrap_angle(new[2] - self.goal[2])))

@@ -137,7 +137,7 @@ class SocialGoalFilterConfig(AgentModel):
     jump: PositiveFloat = 0.8
     """An estimate farther than this from the held goal is a jump [m]."""
     confirm: PositiveInt = 5
-    """Consecutive agreeing estimates (within jump / 2 of each other) that accept a jump."""
+    """Consecutive agreeing estimates (within jump / 2 of each other) that accept a jump or the first goal."""
     missing: PositiveInt = 50
     """Control steps in a row without an estimate after which the goal is forgotten."""
     tail_gate: NonNegativeFloat = 0.6

@@ -65,7 +65,7 @@ object_tracker:              # artworks / vending machines kept in the odometry 
 social_goal_filter:          # holds the social goal steady in the odometry frame against tracker flicker
   alpha: 0.3                 # exponential-average rate of an estimate within `jump` of the held goal, (0, 1]
   jump: 0.8                  # [m] farther than this from the held goal, an estimate is a jump
-  confirm: 5                 # consecutive agreeing estimates (within jump / 2) that accept a jump
+  confirm: 5                 # consecutive agreeing estimates (within jump / 2) that accept a jump or the first goal (a group seen in one frame is not joined)
   missing: 50                # control steps without an estimate before the goal is forgotten (a dissolved queue)
   tail_gate: 0.6             # [m] unseen queue: the held goal follows a tracked person this near its tail person's place (0: off)
   tail_range: 1.5            # [m] ... only while the held goal is this near the robot (right behind the tail)

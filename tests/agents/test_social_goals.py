@@ -119,10 +119,33 @@ def test_join_goal_only_for_a_group_at_the_goal() -> None:
     assert join_goal(None, queue, machine, 2.0) is None and join_goal(Context.QUEUE, None, machine, 2.0) is None
 
 
+def _confirmed(update, *args):
+    """The output of ``update(*args)`` repeated ``confirm`` times: a new goal is taken after that many."""
+    for _ in range(FILTER.confirm):
+        out = update(*args)
+    return out
+
+
+def test_social_goal_filter_takes_a_first_goal_only_once_confirmed() -> None:
+    # Other development seed 6: three walkers read as a queue for one frame; the goal, held for
+    # `missing` steps, sent the robot 5 s off its way.
+    f, odom = SocialGoalFilter(), np.zeros(3)
+    goal = np.array([3.0, 0.0, 0.0])
+    for _ in range(FILTER.confirm - 1):
+        assert f.update(goal, odom) is None
+        assert f.update(None, odom) is None  # a frame without the group does not count against it
+    assert np.allclose(f.update(goal, odom), goal)
+    fresh = SocialGoalFilter()
+    fresh.update(goal, odom)
+    for _ in range(FILTER.confirm):
+        assert fresh.update(None, odom) is None  # seen once: never pursued
+    assert SocialGoalFilter(SocialGoalFilterConfig(confirm=1)).update(goal, odom) is not None
+
+
 def test_social_goal_filter_ignores_a_one_frame_jump() -> None:
     f = SocialGoalFilter()
     odom = np.zeros(3)
-    first = f.update(np.array([3.0, 0.0, 0.0]), odom)
+    first = _confirmed(f.update, np.array([3.0, 0.0, 0.0]), odom)
     jumped = f.update(np.array([6.0, 2.0, 1.0]), odom)
     assert np.allclose(first, jumped)
     for _ in range(FILTER.confirm):
@@ -132,7 +155,7 @@ def test_social_goal_filter_ignores_a_one_frame_jump() -> None:
 
 def test_social_goal_filter_blends_small_moves_and_holds_in_the_odometry_frame() -> None:
     f = SocialGoalFilter()
-    f.update(np.array([3.0, 0.0, 0.0]), np.zeros(3))
+    _confirmed(f.update, np.array([3.0, 0.0, 0.0]), np.zeros(3))
     blended = f.update(np.array([3.5, 0.0, 0.0]), np.zeros(3))
     assert blended[0] == pytest.approx(3.0 + FILTER.alpha * 0.5)
     moved = f.update(None, np.array([1.0, 0.0, 0.0]))  # the robot drove 1 m towards it; no estimate
@@ -141,20 +164,21 @@ def test_social_goal_filter_blends_small_moves_and_holds_in_the_odometry_frame()
 
 def test_social_goal_filter_forgets_a_goal_missing_for_long() -> None:
     f, odom = SocialGoalFilter(), np.zeros(3)
-    f.update(np.array([3.0, 0.0, 0.0]), odom)
+    _confirmed(f.update, np.array([3.0, 0.0, 0.0]), odom)
     for _ in range(FILTER.missing - 1):
         assert f.update(None, odom) is not None  # held through a few missed frames
     assert f.update(None, odom) is None  # then forgotten
-    assert np.allclose(f.update(np.array([2.0, 1.0, 0.5]), odom), [2.0, 1.0, 0.5])  # a new goal is taken at once
+    assert np.allclose(_confirmed(f.update, np.array([2.0, 1.0, 0.5]), odom), [2.0, 1.0, 0.5])  # a new goal
     short = SocialGoalFilter(SocialGoalFilterConfig(missing=2))
-    short.update(np.array([3.0, 0.0, 0.0]), odom)
+    _confirmed(short.update, np.array([3.0, 0.0, 0.0]), odom)
     assert short.update(None, odom) is not None and short.update(None, odom) is None
 
 
 def test_social_goals_stage_filters_the_join_goal() -> None:
     stage = SocialGoals(2.0)
     ring = _ring([4.0, 0.0], 1.2, [0.0, 120.0, 240.0])
-    out = stage.update(Context.O_FORMATION, ring, np.array([4.5, 0.0]), np.zeros(3))
+    assert stage.update(Context.O_FORMATION, ring, np.array([4.5, 0.0]), np.zeros(3)).pose is None  # not yet
+    out = _confirmed(stage.update, Context.O_FORMATION, ring, np.array([4.5, 0.0]), np.zeros(3))
     assert isinstance(out, SocialGoal) and np.allclose(out.pose, out.estimate)
     held = stage.update(None, None, np.array([4.5, 0.0]), np.zeros(3))  # the group unseen for a frame: held
     assert held.estimate is None and np.allclose(held.pose, out.pose)
@@ -178,7 +202,7 @@ def test_social_goals_follow_a_queue_whose_tail_hides_the_rest() -> None:
     queue = np.array([[2.8, 0.0], [1.8, 0.0], [0.8, 0.0]])  # the machine at (3.8, 0); the robot just behind the tail
     machine, odom = np.array([3.8, 0.0]), np.zeros(3)
     stage = SocialGoals(2.0)
-    first = stage.update(Context.QUEUE, queue, machine, odom, queue)
+    first = _confirmed(stage.update, Context.QUEUE, queue, machine, odom, queue)
     assert first.pose[:2] == pytest.approx([-0.2, 0.0])
     tail = queue[-1].copy()
     for _ in range(FILTER.missing + 10):  # the queue unseen longer than `missing`, its tail moving on
@@ -186,12 +210,13 @@ def test_social_goals_follow_a_queue_whose_tail_hides_the_rest() -> None:
         out = stage.update(None, None, machine, odom, tail[None])
     assert out.pose is not None and out.pose[0] == pytest.approx(tail[0] - 1.0, abs=0.05)
     without_people = SocialGoals(2.0)  # the old rule: held, then forgotten
-    without_people.update(Context.QUEUE, queue, machine, odom, queue)
+    _confirmed(without_people.update, Context.QUEUE, queue, machine, odom, queue)
     for _ in range(FILTER.missing):
         gone = without_people.update(None, None, machine, odom)
     assert gone.pose is None
     group = SocialGoals(2.0)  # an O-formation's slot does not follow anybody
-    group.update(Context.O_FORMATION, _ring([4.0, 0.0], 1.2, [0.0, 120.0, 240.0]), np.array([4.0, 0.0]), odom)
+    ring = _ring([4.0, 0.0], 1.2, [0.0, 120.0, 240.0])
+    _confirmed(group.update, Context.O_FORMATION, ring, np.array([4.0, 0.0]), odom)
     ring_slot = group.filter.goal.copy()
     for _ in range(FILTER.missing):
         lost = group.update(None, None, np.array([4.0, 0.0]), odom, np.array([[5.2, 0.0]]))
