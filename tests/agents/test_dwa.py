@@ -8,9 +8,12 @@ import usan_gym
 from usan_gym.agent import BaseAgent, SensorSpec
 from usan_gym.agents.dwa import DWA_OBJECTIVES, DWA_WEIGHTS, DwaAgent, JoinGoal, LiteralGoal
 from usan_gym.agents.social_goals import queue_join_point
+from usan_gym.agents.usan_config import SocialGoalFilterConfig
 from usan_gym.experiments.runner import run_episode
 
 SHORT = {"task": {"max_episode_steps": 25}}
+#: Agreeing estimates before a social goal is taken (``social_goal_filter.confirm``).
+CONFIRM = SocialGoalFilterConfig().confirm
 
 
 @pytest.mark.parametrize("env_id", [e for e in usan_gym.ENV_IDS if e != "usan/MixedContext-v0"])
@@ -63,7 +66,10 @@ def _queue_obs() -> dict[str, np.ndarray]:
 
 def test_join_goal_is_usan_s_queue_tail_and_literal_goal_the_machine() -> None:
     obs = _queue_obs()
-    tail = JoinGoal(formation=_Says("queue"))(obs, np.zeros(3))
+    join = JoinGoal(formation=_Says("queue"))
+    assert join(obs, np.zeros(3)) == pytest.approx([6.5, 0.0])  # a queue seen once is not joined yet
+    for _ in range(CONFIRM - 1):  # social_goal_filter.confirm agreeing estimates
+        tail = join(obs, np.zeros(3))
     assert tail == pytest.approx(queue_join_point(obs["people"][:, :2].astype(np.float64), np.array([6.5, 0.0]))[:2])
     assert tail[0] == pytest.approx(3.4)  # one spacing behind the tail
     assert LiteralGoal()(obs, np.zeros(3)) == pytest.approx([6.5, 0.0])
@@ -73,7 +79,8 @@ def test_join_goal_is_usan_s_queue_tail_and_literal_goal_the_machine() -> None:
 
 def test_dwa_holds_the_join_goal_for_the_episode_and_forgets_it_at_reset() -> None:
     agent = DwaAgent(goal_source=JoinGoal(formation=_Says("queue")))
-    agent.predict(_queue_obs())
+    for _ in range(CONFIRM):
+        agent.predict(_queue_obs())
     held = agent.goal_source.goals.filter.goal
     assert held is not None and held[0] == pytest.approx(3.4)  # the tail, in the odometry frame
     agent.reset()

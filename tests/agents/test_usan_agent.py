@@ -139,7 +139,8 @@ def test_the_social_goal_is_pursued_only_as_selected(selection: str) -> None:
     center = np.array([4.0, 0.0])
     members = center + 1.2 * np.stack([np.cos(angles), np.sin(angles)], axis=1)
     agent = UsanAgent(context_source="oracle", selection=selection)
-    chosen, social = agent._select(_group_percept(members, center))
+    for _ in range(agent.config.social_goal_filter.confirm):  # a goal is taken once that many estimates agree
+        chosen, social = agent._select(_group_percept(members, center))
     if selection in ("fixed", "no_social"):  # neither set has social_goal: no join goal at all
         assert social.pose is None and "social_goal" not in chosen.objectives
         return
