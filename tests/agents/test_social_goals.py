@@ -1,3 +1,6 @@
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -119,7 +122,7 @@ def test_join_goal_only_for_a_group_at_the_goal() -> None:
     assert join_goal(None, queue, machine, 2.0) is None and join_goal(Context.QUEUE, None, machine, 2.0) is None
 
 
-def _confirmed(update, *args):
+def _confirmed(update: Callable[..., Any], *args: Any) -> Any:
     """The output of ``update(*args)`` repeated ``confirm`` times: a new goal is taken after that many."""
     for _ in range(FILTER.confirm):
         out = update(*args)
