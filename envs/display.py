@@ -64,6 +64,7 @@ def camera_view(world: World, pose: np.ndarray, height: int = DISPLAY_CAMERA_HEI
     """
     if height < 1:
         raise ValueError(f"camera_view: height must be positive, got {height}")
+    world.sync_bodies()
     cfg = world.camera_config
     width = max(1, int(round(height * cfg.width / cfg.height)))
     vfov = float(np.degrees(2 * np.arctan(np.tan(np.radians(cfg.hfov) / 2) * cfg.height / cfg.width)))

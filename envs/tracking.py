@@ -731,9 +731,10 @@ def _body_boxes(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Per detectable body in the buffer: class, pixel count and inclusive pixel bounds.
 
-    Vectorized over the pixels with bincount and a body-by-column (and body-by-row) presence table:
-    the buffer is small (64 x 64) and body ids are few, so this is faster than ``np.unique`` with
-    ``minimum.at`` (1.3-1.6x on ArtGallery camera frames, 5x on random buffers; the same result).
+    Vectorized over the detectable pixels (usually a small part of the buffer) with bincount and a
+    body-by-column (and body-by-row) presence table: body ids are few, so this is faster than
+    ``np.unique`` with ``minimum.at`` (1.3-1.6x on ArtGallery camera frames, 5x on random buffers; the
+    same result).
 
     Returns:
         classes (B,), counts (B,), bounds (B, 4) as [col_min, col_max, row_min, row_max], body ids (B,);
@@ -743,17 +744,19 @@ def _body_boxes(
     seg = np.asarray(segmentation)
     classes = np.asarray(body_class, dtype=np.int64).reshape(-1)
     height, width = seg.shape
-    ids = seg.astype(np.int64, copy=False)
+    ids = seg.reshape(-1).astype(np.int64, copy=False)
     n_ids = len(classes)
-    valid = (ids >= 0) & (ids < n_ids)
-    valid &= classes[np.where(valid, ids, 0)] >= 0
-    safe = np.where(valid, ids, n_ids)  # row n_ids collects the background and undetectable bodies
-    counts = np.bincount(safe.reshape(-1), minlength=n_ids + 1)[:n_ids]
+    # class of every pixel's body; ids outside [0, n_ids) and the background read -1 (the appended entry)
+    pixel_class = np.append(classes, -1)[np.where((ids >= 0) & (ids < n_ids), ids, n_ids)]
+    pixels = np.flatnonzero(pixel_class >= 0)  # only detectable pixels go on: usually a small part
+    owner = ids[pixels]
+    counts = np.bincount(owner, minlength=n_ids)
     bodies = np.flatnonzero(counts)
-    in_col = np.zeros((n_ids + 1, width), dtype=bool)
-    in_row = np.zeros((n_ids + 1, height), dtype=bool)
-    in_col[safe, np.arange(width)[None, :]] = True
-    in_row[safe, np.arange(height)[:, None]] = True
+    in_col = np.zeros((n_ids, width), dtype=bool)
+    in_row = np.zeros((n_ids, height), dtype=bool)
+    row, col = np.divmod(pixels, width)
+    in_col[owner, col] = True
+    in_row[owner, row] = True
     cols, rows = in_col[bodies], in_row[bodies]
     bounds = np.stack([cols.argmax(axis=1), width - 1 - cols[:, ::-1].argmax(axis=1),
                        rows.argmax(axis=1), height - 1 - rows[:, ::-1].argmax(axis=1)], axis=1).astype(np.int64)

@@ -1,13 +1,15 @@
 """A small facade over one PyBullet DIRECT client: builds a :class:`Layout`, moves bodies, senses.
 
 Every PyBullet call passes this world's client id, so many worlds can live in one process. The
-robot and the people are kinematic: their poses are pushed each control step and PyBullet's
-collision detection decides whether the robot touches a wall or a piece of furniture (real shapes, real
-contacts). Whether it touches a person is decided on the metrics' body model instead
+robot and the people are kinematic: their poses are set each control step and pushed to PyBullet
+when the camera renders (the only sensor that needs the 3D scene). The laser and the robot's
+obstacle contacts are exact 2D computations on the scene's horizontal cross-sections
+(:mod:`.planar`: every obstacle is a box standing on the floor, every person's laser-visible shape two
+vertical leg cylinders), which is what a planar laser sees and what a footprint cylinder touches.
+Whether the robot touches a person is decided on the metrics' body model
 (:func:`usan_gym.envs.metrics.surface_distances`: the robot's footprint disc against each person's body
-disc of ``people.radius``): a person's PyBullet shape is two legs (what the laser sees) and a torso
-above the robot's body, so contacts through it would let the robot drive under a torso or between legs.
-Images come from the Tiny renderer (no GPU, no window).
+disc of ``people.radius``): a person's legs and torso would let the robot drive under a torso or between
+legs. Images come from the Tiny renderer (no GPU, no window).
 """
 
 from __future__ import annotations
@@ -16,7 +18,6 @@ import shutil
 import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
-from operator import itemgetter
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,7 @@ from usan_gym.types import DETECTION_CLASSES
 
 from .layout import Layout
 from .metrics import surface_distances
+from .planar import PlanarSection, cast_circles
 from .textures import generate_texture, write_texture
 
 PARKED_Z = -50.0  # where people who left the scene are kept, out of every sensor's reach
@@ -37,7 +39,6 @@ LEG_OFFSET = 0.11
 TEXTURE_SIZE = 64
 ROBOT_BODY_HEIGHT = 0.24
 ROBOT_BASE_Z = 0.14
-_HIT_FRACTION = itemgetter(2)  # rayTestBatch hit tuple -> hit fraction along the ray
 
 
 @dataclass
@@ -127,8 +128,13 @@ class World:
         self.laser_config = laser
         self.robot_radius = robot_radius
         self.person_radius = float(person_radius)
-        self._robot_xy = np.zeros(2)
+        self._robot_pose = np.zeros(3)
         self._people_xy = np.zeros((0, 2))
+        self._people_headings = np.zeros(0)
+        self._people_parked = np.zeros(0, dtype=bool)  # who PyBullet holds below the floor
+        self._bodies_synced = True  # whether PyBullet holds the poses last set (pushed before a render)
+        self._laser_plane = PlanarSection([], laser.mount_height)
+        self._footprint_band = PlanarSection([], 0.0)
         self._texture_dir = Path(tempfile.mkdtemp(prefix="usan_gym_textures_"))
         self._builds = 0
         self.robot_id = -1
@@ -136,7 +142,6 @@ class World:
         self.person_ids: list[int] = []
         self.body_class = np.full(1, -1, dtype=np.int64)
         self.box_body_ids = np.zeros(0, dtype=np.int64)
-        self.person_body_set: set[int] = set()
         self.lighting = Lighting((0.3, 0.3, 1.0), (1, 1, 1), 0.6, 0.5)
         self.camera_height = camera.mount_height
         self.camera_pitch = np.radians(camera.pitch)
@@ -145,8 +150,6 @@ class World:
         angles = np.radians(scan_angles(laser.beams, laser.fov))
         self._beam_dirs = np.stack([np.cos(angles), np.sin(angles)], axis=1)
         self._beam_start = robot_radius + 0.01
-        self._froms = np.full((laser.beams, 3), laser.mount_height)
-        self._tos = np.full((laser.beams, 3), laser.mount_height)
         self._projection = p.computeProjectionMatrixFOV(
             fov=float(np.degrees(2 * np.arctan(np.tan(np.radians(camera.hfov) / 2) * camera.height / camera.width))),
             aspect=camera.width / camera.height, nearVal=camera.near, farVal=camera.far,
@@ -187,13 +190,20 @@ class World:
         self.person_ids = [self._make_person(spec.color_seed) for spec in layout.people]
         for pid in self.person_ids:
             classes[pid] = DETECTION_CLASSES.index("person")
-        self.person_body_set = set(self.person_ids)
+        # as PyBullet holds them now: the robot at the origin, everyone parked until set_people
+        self._robot_pose = np.zeros(3)
         self._people_xy = np.zeros((len(self.person_ids), 2))
+        self._people_headings = np.zeros(len(self.person_ids))
+        self._people_parked = np.ones(len(self.person_ids), dtype=bool)
+        self._bodies_synced = True
+        self._laser_plane = PlanarSection(layout.boxes, self.laser_config.mount_height)
+        self._footprint_band = PlanarSection(layout.boxes, ROBOT_BASE_Z - ROBOT_BODY_HEIGHT / 2,
+                                             ROBOT_BASE_Z + ROBOT_BODY_HEIGHT / 2)
         n = max([self.robot_id, *self.person_ids, *classes.keys()]) + 1
         self.body_class = np.full(n, -1, dtype=np.int64)
         for body, cls in classes.items():
             self.body_class[body] = cls
-        self._people_visible = np.ones(len(self.person_ids), dtype=bool)
+        self._people_visible = np.zeros(len(self.person_ids), dtype=bool)
         self.lighting = sample_lighting(appearance, rng)
         cam = self.camera_config
         self.camera_height = cam.mount_height + rng.uniform(-1, 1) * cam.mount_height_jitter
@@ -202,9 +212,9 @@ class World:
     def _make_static_mesh(self, layout: Layout) -> int:
         """One static triangle-mesh body holding the collision geometry of every colliding box.
 
-        The boxes' visuals are separate collision-free bodies. One BVH for the whole static scene
-        makes a laser beam one tree query instead of a convex cast per box it passes (measured: the
-        271-beam batch of a hallway costs about half as much), and contacts stay exact.
+        The boxes' visuals are separate collision-free bodies. The env's laser and contacts are planar
+        (:mod:`.planar`); this mesh keeps PyBullet's scene complete for its own queries (``rayTest``,
+        contacts: tests/envs/test_planar.py checks the planar scan against it), one BVH for all boxes.
         """
         boxes = [b for b in layout.boxes if b.collides]
         if not boxes:
@@ -232,9 +242,8 @@ class World:
         """Pioneer 3-DX: a red body on two wheels with a caster; collision = the footprint cylinder."""
         c = self.client
         r = self.robot_radius
-        # The footprint cylinder spans z in [0.02, 0.26] m: below the laser plane (0.35 m by default), so
-        # that no beam's broadphase test meets the robot's own box (Bullet would then run a costly
-        # ray-vs-cylinder test per beam after every pose reset).
+        # The footprint cylinder spans z in [0.02, 0.26] m, below the laser plane (0.35 m by default):
+        # the laser cannot see the robot's own body (World.robot_contacts uses the same band).
         col = p.createCollisionShape(p.GEOM_CYLINDER, radius=r, height=ROBOT_BODY_HEIGHT, physicsClientId=c)
         vis = p.createVisualShapeArray(
             shapeTypes=[p.GEOM_BOX, p.GEOM_CYLINDER, p.GEOM_CYLINDER, p.GEOM_BOX, p.GEOM_BOX],
@@ -268,73 +277,90 @@ class World:
 
     # ------------------------------------------------------------------ moving
     def set_robot_pose(self, pose: np.ndarray) -> None:
-        """Place the robot at (x, y, yaw)."""
-        quat = p.getQuaternionFromEuler([0, 0, float(pose[2])])
-        self._robot_xy = np.array([float(pose[0]), float(pose[1])])
-        p.resetBasePositionAndOrientation(self.robot_id, [float(pose[0]), float(pose[1]), ROBOT_BASE_Z], quat,
-                                          physicsClientId=self.client)
+        """Place the robot at (x [m], y [m], yaw [rad])."""
+        self._robot_pose = np.array([float(pose[0]), float(pose[1]), float(pose[2])])
+        self._bodies_synced = False
 
     def set_people(self, positions: np.ndarray, headings: np.ndarray, active: np.ndarray) -> None:
-        """Push every person's pose; inactive people are parked far below the floor."""
-        c = self.client
-        half = 0.5 * headings
-        quats = np.stack([np.zeros_like(half), np.zeros_like(half), np.sin(half), np.cos(half)], axis=1)
-        for i, pid in enumerate(self.person_ids):
-            if active[i]:
-                p.resetBasePositionAndOrientation(pid, [float(positions[i, 0]), float(positions[i, 1]), 0.0],
-                                                  quats[i].tolist(), physicsClientId=c)
-            elif self._people_visible[i]:
-                p.resetBasePositionAndOrientation(pid, *self._parked_pose, physicsClientId=c)
+        """Set every person's pose (positions (P, 2) [m], headings (P,) [rad]); inactive people leave the scene."""
         self._people_visible = np.asarray(active, dtype=bool).copy()
         self._people_xy = np.asarray(positions, dtype=np.float64).reshape(-1, 2).copy()
+        self._people_headings = np.asarray(headings, dtype=np.float64).reshape(-1).copy()
+        self._bodies_synced = False
+
+    def sync_bodies(self) -> None:
+        """Push the poses last set to PyBullet (before a render); inactive people are parked below the floor."""
+        if self._bodies_synced:
+            return
+        c, pose = self.client, self._robot_pose
+        p.resetBasePositionAndOrientation(self.robot_id, [pose[0], pose[1], ROBOT_BASE_Z],
+                                          p.getQuaternionFromEuler([0, 0, pose[2]]), physicsClientId=c)
+        half = 0.5 * self._people_headings
+        quats = np.stack([np.zeros_like(half), np.zeros_like(half), np.sin(half), np.cos(half)], axis=1)
+        for i, pid in enumerate(self.person_ids):
+            if self._people_visible[i]:
+                p.resetBasePositionAndOrientation(pid, [float(self._people_xy[i, 0]), float(self._people_xy[i, 1]),
+                                                        0.0], quats[i].tolist(), physicsClientId=c)
+            elif not self._people_parked[i]:
+                p.resetBasePositionAndOrientation(pid, *self._parked_pose, physicsClientId=c)
+        self._people_parked = ~self._people_visible
+        self._bodies_synced = True
+
+    def person_pose(self, index: int) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
+        """Person ``index``'s body position [m] and orientation quaternion as PyBullet holds them after a sync."""
+        self.sync_bodies()
+        position, orientation = p.getBasePositionAndOrientation(self.person_ids[index], physicsClientId=self.client)
+        return position, orientation
+
+    def leg_centers(self) -> np.ndarray:
+        """Centres (2A, 2) [m] of the active people's leg cylinders, at +-``LEG_OFFSET`` across each heading."""
+        visible = self._people_visible
+        heading = self._people_headings[visible]
+        across = LEG_OFFSET * np.stack([-np.sin(heading), np.cos(heading)], axis=1)
+        xy = self._people_xy[visible]
+        return np.concatenate([xy + across, xy - across])
 
     def robot_contacts(self) -> tuple[bool, bool]:
         """Whether the robot touches (a person, an obstacle) now.
 
         A person is touched when the surface distance of :func:`usan_gym.envs.metrics.surface_distances`
         (footprint disc of ``robot_radius`` against body disc of ``person_radius``, the model every
-        proxemic metric uses) is <= 0 m; an obstacle when PyBullet's collision detection finds a contact
-        of the footprint cylinder with the static scene.
+        proxemic metric uses) is <= 0 m; an obstacle when the footprint disc comes within 0.1 mm of a box
+        that spans part of the footprint cylinder's height (z 0.02-0.26 m; :class:`.planar.PlanarSection`).
         """
-        distances = surface_distances(self._robot_xy, self._people_xy, self._people_visible,
-                                      self.robot_radius, self.person_radius)
+        xy = self._robot_pose[:2]
+        distances = surface_distances(xy, self._people_xy, self._people_visible, self.robot_radius,
+                                      self.person_radius)
         hit_person = bool(np.any(distances <= 0.0))
-        p.performCollisionDetection(physicsClientId=self.client)
-        hit_obstacle = False
-        for contact in p.getContactPoints(bodyA=self.robot_id, physicsClientId=self.client):
-            # contact distance: positive = not touching yet; people are touched on the body disc above
-            # (no collision filter pairs: resetSimulation keeps them, so they would hit the next
-            # episode's bodies that reuse those ids)
-            if contact[8] <= 1e-4 and contact[2] not in self.person_body_set:
-                hit_obstacle = True
-                break
-        return hit_person, hit_obstacle
+        return hit_person, self._footprint_band.disc_touches(xy, self.robot_radius)
 
     # ------------------------------------------------------------------ sensing
     def scan(self, pose: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Laser ranges (N,) [m] from the robot centre, one ``rayTestBatch``; no return reads range_max."""
+        """Laser ranges (N,) [m] from the robot centre; no return reads range_max.
+
+        Beams start just outside the robot's body (``robot_radius`` + 1 cm) and end at ``range_max``;
+        each reads the first box edge or leg cylinder it meets in the scan plane, plus N(0, noise_std^2)
+        where it hits something.
+        """
         cfg = self.laser_config
-        froms, tos = self._beam_segments(pose)
-        # numpy arrays go through PyBullet's buffer path: faster than lists and no tolist() copies.
-        hits = p.rayTestBatch(froms, tos, physicsClientId=self.client)
-        fraction = np.fromiter(map(_HIT_FRACTION, hits), dtype=np.float64, count=len(hits))
-        start_r = self._beam_start
-        ranges = start_r + fraction * (cfg.range_max - start_r)
+        ranges = self._cast(pose)
+        hit = ranges < cfg.range_max
         if cfg.noise_std > 0:
-            ranges = ranges + rng.normal(0.0, cfg.noise_std, len(ranges)) * (fraction < 1.0)
+            ranges = ranges + rng.normal(0.0, cfg.noise_std, len(ranges)) * hit
         return np.clip(ranges, 0.0, cfg.range_max).astype(np.float32)
 
-    def _beam_segments(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Start and end points (N, 3) of every beam from ``pose``; beams start just outside the body."""
+    def _cast(self, pose: np.ndarray) -> np.ndarray:
+        """Noise-free range (N,) [m] of every beam from ``pose``, at most ``range_max``."""
         c, s = np.cos(pose[2]), np.sin(pose[2])
         dirs = self._beam_dirs @ np.array([[c, s], [-s, c]])
-        self._froms[:, :2] = pose[:2] + self._beam_start * dirs
-        self._tos[:, :2] = pose[:2] + self.laser_config.range_max * dirs
-        return self._froms, self._tos
+        walls = self._laser_plane.cast(pose, dirs, self._beam_start)
+        legs = cast_circles(pose, dirs, self._beam_start, self.leg_centers(), LEG_RADIUS)
+        return np.minimum(np.minimum(walls, legs), self.laser_config.range_max)
 
     def camera_image(self, pose: np.ndarray, segmentation: bool) -> tuple[np.ndarray, np.ndarray | None]:
         """Render the robot camera: RGB (H, W, 3) uint8 and, when asked, the body-id buffer (H, W)."""
         cfg = self.camera_config
+        self.sync_bodies()
         c, s = np.cos(pose[2]), np.sin(pose[2])
         eye = [pose[0] + 0.1 * c, pose[1] + 0.1 * s, self.camera_height]
         drop = np.tan(self.camera_pitch)
@@ -353,26 +379,26 @@ class World:
         return np.ascontiguousarray(rgb), seg_arr
 
     def bare_sensor_call(self, pose: np.ndarray) -> Callable[[], None]:
-        """A function making only the raw PyBullet calls of one sensor step.
+        """A function making only the raw sensor computations of one step.
 
-        That is the camera render with the segmentation buffer and the laser's ray batch: the
-        benchmark's reference cost.
+        That is PyBullet's camera render with the segmentation buffer and the laser's noise-free ray
+        cast: the benchmark's reference cost.
         """
         cam = self.camera_config
+        self.sync_bodies()
         c, s = np.cos(pose[2]), np.sin(pose[2])
-        froms, tos = self._beam_segments(pose)
         eye = [pose[0] + 0.1 * c, pose[1] + 0.1 * s, self.camera_height]
         view = p.computeViewMatrix(eye, [eye[0] + c, eye[1] + s, eye[2] - np.tan(self.camera_pitch)], [0, 0, 1],
                                    physicsClientId=self.client)
         light = self.lighting
-        froms, tos = froms.copy(), tos.copy()
+        pose = np.asarray(pose, dtype=np.float64).copy()
 
         def call() -> None:
             p.getCameraImage(cam.width, cam.height, view, self._projection, lightDirection=list(light.direction),
                              lightColor=list(light.color), lightAmbientCoeff=light.ambient,
                              lightDiffuseCoeff=light.diffuse, lightSpecularCoeff=0.05, shadow=0,
                              renderer=p.ER_TINY_RENDERER, physicsClientId=self.client)
-            p.rayTestBatch(froms, tos, physicsClientId=self.client)
+            self._cast(pose)
 
         return call
 

@@ -97,7 +97,7 @@ def test_bench_env_json_keys(capsys: pytest.CaptureFixture[str]) -> None:
     result = json.loads(capsys.readouterr().out)
     for key in ("steps_per_s_full", "steps_per_s_no_image", "bare_sensor_per_s", "full_over_bare"):
         assert result[key] > 0
-    assert result["full_over_bare"] > 1.0  # a full step costs more than its bare render + ray batch
+    assert result["full_over_bare"] > 1.0  # a full step costs more than its bare render + laser cast
     assert result["steps_per_s_no_image"] > result["steps_per_s_full"]
 
 

@@ -199,8 +199,9 @@ class LaserConfig(ScenarioModel):
     """Maximum range [m]; no return reads range_max."""
     noise_std: NonNegativeFloat = 0.01
     """Gaussian range noise [m]."""
-    mount_height: NonNegativeFloat = 0.35
-    """Scan plane height [m] (at leg height, above the robot's body)."""
+    mount_height: Annotated[float, Field(ge=0.26, le=0.85)] = 0.35
+    """Scan plane height [m]: above the robot's body (its top is at 0.26 m) and at leg height (people's
+    legs reach 0.85 m; the laser models a person in the scan plane as two leg cylinders)."""
 
 
 #: How a sensor model behaves: ``realistic`` (the default, a real sensor's failure modes) or ``ideal``

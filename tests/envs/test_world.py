@@ -157,7 +157,7 @@ def test_laser_sees_a_persons_legs_and_not_a_parked_person():
         assert scan[beam] == pytest.approx(math.hypot(1.5, 0.11) - 0.07, abs=0.04)
         assert scan[180 - round(math.degrees(leg_bearing))] < 2.0
         world.set_people(np.array([[1.5, 0.0]]), np.array([0.0]), np.array([False]))
-        parked = p.getBasePositionAndOrientation(world.person_ids[0], physicsClientId=world.client)[0]
+        parked = world.person_pose(0)[0]
         assert parked[2] == PARKED_Z
         scan = world.scan(pose, np.random.default_rng(0))
         assert scan[180] == pytest.approx(3.0, abs=0.02)

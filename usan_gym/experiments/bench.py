@@ -61,7 +61,7 @@ def steps_per_second(env_id: str, seconds: float, observe: Sequence[str] | None 
 
 
 def bare_sensor_rate(env_id: str, seconds: float, seed: int = 0) -> float:
-    """Calls per second of the bare PyBullet camera render + ray batch the env's step makes."""
+    """Calls per second of the bare sensor computations of a step: the camera render and the laser cast."""
     env = gym.make(env_id)
     env.reset(seed=seed)
     world, pose = env.unwrapped.world, env.unwrapped.state.robot_pose
