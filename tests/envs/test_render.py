@@ -355,6 +355,27 @@ def test_display_camera_sees_what_the_observation_camera_sees() -> None:
         env.close()
 
 
+def test_the_display_camera_shows_people_where_they_are_without_an_image_observation() -> None:
+    """Bodies reach PyBullet only before a render: the display camera must push them too."""
+    import pybullet as p
+
+    env = gym.make("usan/JoinGroup-v0", observe=["scan", "goal"])
+    try:
+        env.reset(seed=3)
+        for _ in range(3):
+            env.step(np.array([0.5, 0.0]))
+        inner = env.unwrapped
+        inner.render_camera(64)
+        world = inner.world
+        held = [p.getBasePositionAndOrientation(pid, physicsClientId=world.client)[0][:2] for pid in world.person_ids]
+        np.testing.assert_allclose(np.array(held)[inner.crowd.active], inner.crowd.positions[inner.crowd.active],
+                                   atol=1e-9)
+        robot = p.getBasePositionAndOrientation(world.robot_id, physicsClientId=world.client)[0][:2]
+        np.testing.assert_allclose(robot, inner._pose[:2], atol=1e-9)
+    finally:
+        env.close()
+
+
 def test_pictures_never_change_observations() -> None:
     """Top-down pictures and display renders between steps leave every observation and reward as they were."""
     drawn, plain = gym.make("usan/JoinQueue-v0", render_mode="rgb_array"), gym.make("usan/JoinQueue-v0")
