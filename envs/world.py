@@ -137,11 +137,14 @@ class World:
         self._footprint_band = PlanarSection([], 0.0)
         self._texture_dir = Path(tempfile.mkdtemp(prefix="usan_gym_textures_"))
         self._builds = 0
-        self.robot_id = -1
-        self.static_id = -1
-        self.person_ids: list[int] = []
-        self.body_class = np.full(1, -1, dtype=np.int64)
-        self.box_body_ids = np.zeros(0, dtype=np.int64)
+        self._layout: Layout | None = None
+        self._scene_built = False
+        self._pending_textures: dict[int, tuple[str, np.ndarray]] = {}
+        self._robot_id = -1
+        self._static_id = -1
+        self._person_ids: list[int] = []
+        self._body_class = np.full(1, -1, dtype=np.int64)
+        self._box_body_ids = np.zeros(0, dtype=np.int64)
         self.lighting = Lighting((0.3, 0.3, 1.0), (1, 1, 1), 0.6, 0.5)
         self.camera_height = camera.mount_height
         self.camera_pitch = np.radians(camera.pitch)
@@ -159,18 +162,67 @@ class World:
 
     # ------------------------------------------------------------------ building
     def build(self, layout: Layout, rng: np.random.Generator, appearance: AppearanceConfig) -> None:
-        """Replace the scene by ``layout``'s: static boxes, the robot and one body per person."""
-        c = self.client
+        """Replace the scene by ``layout``'s: static boxes, the robot and one body per person.
+
+        Everything random is drawn here, in a fixed order (each textured box's pixels, then the light,
+        then the camera's height and pitch), so ``rng`` leaves this call in the same state whatever is
+        observed later. The PyBullet bodies themselves are created on first use (:meth:`ensure_scene`:
+        a render, a pose query, a body id): the laser and the contacts are planar, so an env observing
+        without the camera (RL on scans and tracks) never pays the 5-100 ms of body creation per reset.
+        """
+        self._builds += 1
+        self._layout = layout
+        # Textures are drawn in the boxes' order; wall/floor styles are shared per episode, objects unique.
+        self._pending_textures: dict[int, tuple[str, np.ndarray]] = {}
+        shared: dict[str, tuple[str, np.ndarray]] = {}
+        for i, box in enumerate(layout.boxes):
+            if box.texture is None:
+                continue
+            if box.texture in ("painting", "machine"):
+                pixels = generate_texture(box.texture, rng, TEXTURE_SIZE)
+                self._pending_textures[i] = (f"e{self._builds}_b{i}", pixels)
+            else:
+                if box.texture not in shared:
+                    shared[box.texture] = (f"e{self._builds}_b{i}",
+                                           generate_texture(box.texture, rng, TEXTURE_SIZE))
+                self._pending_textures[i] = shared[box.texture]
+        self._scene_built = False
+        # as PyBullet will hold them once built: the robot at the origin, everyone parked until set_people
+        n_people = len(layout.people)
+        self._robot_pose = np.zeros(3)
+        self._people_xy = np.zeros((n_people, 2))
+        self._people_headings = np.zeros(n_people)
+        self._people_parked = np.ones(n_people, dtype=bool)
+        self._bodies_synced = True
+        self._laser_plane = PlanarSection(layout.boxes, self.laser_config.mount_height)
+        self._footprint_band = PlanarSection(layout.boxes, ROBOT_BASE_Z - ROBOT_BODY_HEIGHT / 2,
+                                             ROBOT_BASE_Z + ROBOT_BODY_HEIGHT / 2)
+        self._people_visible = np.zeros(n_people, dtype=bool)
+        self.lighting = sample_lighting(appearance, rng)
+        cam = self.camera_config
+        self.camera_height = cam.mount_height + rng.uniform(-1, 1) * cam.mount_height_jitter
+        self.camera_pitch = np.radians(cam.pitch + rng.uniform(-1, 1) * cam.pitch_jitter)
+
+    def ensure_scene(self) -> None:
+        """Create the PyBullet bodies of the layout last built, if not done yet (see :meth:`build`).
+
+        Raises:
+            RuntimeError: Before the first :meth:`build`.
+        """
+        if self._scene_built:
+            return
+        if self._layout is None:
+            raise RuntimeError("World.build() must come before the PyBullet scene is used")
+        c, layout = self.client, self._layout
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0, 0, 0, physicsClientId=c)
         for f in self._texture_dir.glob("*.png"):
             f.unlink()
         # PyBullet keeps a client's textures by file name over resetSimulation: a name reused by a later
         # episode would load the earlier episode's pixels, so every build gets its own names.
-        self._builds += 1
         classes: dict[int, int] = {}
-        texture_cache: dict[str, int] = {}
-        self.static_id = self._make_static_mesh(layout)
+        loaded: dict[str, int] = {}
+        self._static_id = self._make_static_mesh(layout)
         box_bodies = []
         for i, box in enumerate(layout.boxes):
             half = [s / 2 for s in box.size]
@@ -178,36 +230,60 @@ class World:
             quat = p.getQuaternionFromEuler([0, 0, box.yaw])
             body = p.createMultiBody(0, -1, vis, list(box.center), quat, physicsClientId=c)
             box_bodies.append(body)
-            if box.texture is not None:
-                tex = self._texture(box.texture, rng, f"e{self._builds}_b{i}", texture_cache)
+            if i in self._pending_textures:
+                name, pixels = self._pending_textures[i]
+                if name not in loaded:
+                    loaded[name] = p.loadTexture(str(write_texture(pixels, self._texture_dir, name)),
+                                                 physicsClientId=c)
                 # Textures are tinted by the colour: keep the base colour light so the pattern shows.
-                p.changeVisualShape(body, -1, textureUniqueId=tex, rgbaColor=[*np.clip(
+                p.changeVisualShape(body, -1, textureUniqueId=loaded[name], rgbaColor=[*np.clip(
                     np.asarray(box.color[:3]) * 0.5 + 0.5, 0, 1), 1.0], physicsClientId=c)
             if box.kind in DETECTION_CLASSES:
                 classes[body] = DETECTION_CLASSES.index(box.kind)
-        self.box_body_ids = np.asarray(box_bodies, dtype=np.int64)  # body id of each layout box, in order
-        self.robot_id = self._make_robot()
-        self.person_ids = [self._make_person(spec.color_seed) for spec in layout.people]
-        for pid in self.person_ids:
+        self._box_body_ids = np.asarray(box_bodies, dtype=np.int64)  # body id of each layout box, in order
+        self._robot_id = self._make_robot()
+        self._person_ids = [self._make_person(spec.color_seed) for spec in layout.people]
+        for pid in self._person_ids:
             classes[pid] = DETECTION_CLASSES.index("person")
-        # as PyBullet holds them now: the robot at the origin, everyone parked until set_people
-        self._robot_pose = np.zeros(3)
-        self._people_xy = np.zeros((len(self.person_ids), 2))
-        self._people_headings = np.zeros(len(self.person_ids))
-        self._people_parked = np.ones(len(self.person_ids), dtype=bool)
-        self._bodies_synced = True
-        self._laser_plane = PlanarSection(layout.boxes, self.laser_config.mount_height)
-        self._footprint_band = PlanarSection(layout.boxes, ROBOT_BASE_Z - ROBOT_BODY_HEIGHT / 2,
-                                             ROBOT_BASE_Z + ROBOT_BODY_HEIGHT / 2)
-        n = max([self.robot_id, *self.person_ids, *classes.keys()]) + 1
-        self.body_class = np.full(n, -1, dtype=np.int64)
+        n = max([self._robot_id, *self._person_ids, *classes.keys()]) + 1
+        self._body_class = np.full(n, -1, dtype=np.int64)
         for body, cls in classes.items():
-            self.body_class[body] = cls
-        self._people_visible = np.zeros(len(self.person_ids), dtype=bool)
-        self.lighting = sample_lighting(appearance, rng)
-        cam = self.camera_config
-        self.camera_height = cam.mount_height + rng.uniform(-1, 1) * cam.mount_height_jitter
-        self.camera_pitch = np.radians(cam.pitch + rng.uniform(-1, 1) * cam.pitch_jitter)
+            self._body_class[body] = cls
+        self._pending_textures = {}
+        self._scene_built = True
+        # PyBullet now holds the robot at the origin and everyone parked: push the poses last set
+        self._people_parked = np.ones(len(self._person_ids), dtype=bool)
+        self._bodies_synced = False
+
+    @property
+    def robot_id(self) -> int:
+        """The robot's PyBullet body id (builds the scene if needed)."""
+        self.ensure_scene()
+        return self._robot_id
+
+    @property
+    def static_id(self) -> int:
+        """The body id of the static collision mesh, -1 without colliding boxes (builds the scene if needed)."""
+        self.ensure_scene()
+        return self._static_id
+
+    @property
+    def person_ids(self) -> list[int]:
+        """Each person's body id, in the layout's order (builds the scene if needed)."""
+        self.ensure_scene()
+        return self._person_ids
+
+    @property
+    def box_body_ids(self) -> np.ndarray:
+        """(B,) body id of each layout box, in order (builds the scene if needed)."""
+        self.ensure_scene()
+        return self._box_body_ids
+
+    @property
+    def body_class(self) -> np.ndarray:
+        """(N,) detection class index per body id, -1 for none (builds the scene if needed)."""
+        self.ensure_scene()
+        return self._body_class
 
     def _make_static_mesh(self, layout: Layout) -> int:
         """One static triangle-mesh body holding the collision geometry of every colliding box.
@@ -226,17 +302,6 @@ class World:
         col = p.createCollisionShape(p.GEOM_MESH, vertices=vertices.tolist(), indices=indices.tolist(),
                                      flags=p.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=self.client)
         return p.createMultiBody(0, col, -1, physicsClientId=self.client)
-
-    def _texture(self, style: str, rng: np.random.Generator, name: str, cache: dict[str, int]) -> int:
-        """Load a freshly generated texture; wall/floor styles are shared per episode, objects are unique."""
-        shared = style not in ("painting", "machine")
-        if shared and style in cache:
-            return cache[style]
-        path = write_texture(generate_texture(style, rng, TEXTURE_SIZE), self._texture_dir, name)
-        tex = p.loadTexture(str(path), physicsClientId=self.client)
-        if shared:
-            cache[style] = tex
-        return tex
 
     def _make_robot(self) -> int:
         """Pioneer 3-DX: a red body on two wheels with a caster; collision = the footprint cylinder."""
@@ -290,14 +355,15 @@ class World:
 
     def sync_bodies(self) -> None:
         """Push the poses last set to PyBullet (before a render); inactive people are parked below the floor."""
+        self.ensure_scene()
         if self._bodies_synced:
             return
         c, pose = self.client, self._robot_pose
-        p.resetBasePositionAndOrientation(self.robot_id, [pose[0], pose[1], ROBOT_BASE_Z],
+        p.resetBasePositionAndOrientation(self._robot_id, [pose[0], pose[1], ROBOT_BASE_Z],
                                           p.getQuaternionFromEuler([0, 0, pose[2]]), physicsClientId=c)
         half = 0.5 * self._people_headings
         quats = np.stack([np.zeros_like(half), np.zeros_like(half), np.sin(half), np.cos(half)], axis=1)
-        for i, pid in enumerate(self.person_ids):
+        for i, pid in enumerate(self._person_ids):
             if self._people_visible[i]:
                 p.resetBasePositionAndOrientation(pid, [float(self._people_xy[i, 0]), float(self._people_xy[i, 1]),
                                                         0.0], quats[i].tolist(), physicsClientId=c)

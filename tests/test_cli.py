@@ -95,10 +95,12 @@ def test_env_groups_expand_dedupe_and_name_the_unknown() -> None:
 def test_bench_env_json_keys(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench", "env", "--json", "--seconds", "0.2"]) == 0
     result = json.loads(capsys.readouterr().out)
-    for key in ("steps_per_s_full", "steps_per_s_no_image", "bare_sensor_per_s", "full_over_bare"):
+    for key in ("steps_per_s_full", "steps_per_s_no_image", "bare_sensor_per_s", "full_over_bare", "reset_ms_full",
+                "reset_ms_no_image"):
         assert result[key] > 0
     assert result["full_over_bare"] > 1.0  # a full step costs more than its bare render + laser cast
     assert result["steps_per_s_no_image"] > result["steps_per_s_full"]
+    assert 0.0 < result["reset_ms_no_image"] < result["reset_ms_full"]  # no PyBullet bodies without the camera
 
 
 def test_bench_planner_keys() -> None:

@@ -255,6 +255,44 @@ def test_close_twice_disconnects():
     assert not textures.exists()
 
 
+def test_an_env_without_the_camera_creates_no_bodies_and_a_late_render_matches_the_camera_env():
+    """The PyBullet scene is built on first use; the random draws of a build do not depend on that.
+
+    An env observing without the image never creates a body; rendering its camera late (after 15
+    steps) gives exactly the frame the image-observing env of the same seed and actions observed.
+    """
+    no_image = gym.make("usan/ArtGallery-v0", observe=["scan", "goal", "velocity"])
+    full = gym.make("usan/ArtGallery-v0", observe=["image", "scan", "goal", "velocity"])  # same random draws
+    try:
+        no_image.reset(seed=3)
+        full.reset(seed=3)
+        client = no_image.unwrapped.world.client
+        actions = np.random.default_rng(0).uniform(-1, 1, (15, 2)).astype(np.float32)
+        for action in actions:
+            obs_n, *_ = no_image.step(action)
+            obs_f, *_ = full.step(action)
+            np.testing.assert_array_equal(obs_n["scan"], obs_f["scan"])
+        assert p.getNumBodies(physicsClientId=client) == 0
+        late = no_image.unwrapped.robot_camera()
+        assert p.getNumBodies(physicsClientId=client) > 0
+        np.testing.assert_array_equal(late, obs_f["image"])
+        world_n, world_f = no_image.unwrapped.world, full.unwrapped.world
+        np.testing.assert_array_equal(world_n.body_class, world_f.body_class)
+        assert world_n.person_ids == world_f.person_ids
+    finally:
+        no_image.close()
+        full.close()
+
+
+def test_scene_queries_before_any_build_say_so():
+    world = World(CameraConfig(width=16, height=16), LaserConfig(beams=31), ROBOT_R)
+    try:
+        with pytest.raises(RuntimeError, match="build"):
+            world.ensure_scene()
+    finally:
+        world.close()
+
+
 # ------------------------------------------------------------------------------ leaks
 
 

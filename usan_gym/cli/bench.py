@@ -25,10 +25,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.json or args.part != "env":
         print(json.dumps(result, indent=2))
         return 0
-    print(f"{'env':24s} {'full [steps/s]':>15s} {'no image':>10s} {'bare sensors [1/s]':>19s} {'bare/full':>10s}")
+    print(f"{'env':24s} {'full [steps/s]':>15s} {'no image':>10s} {'bare sensors [1/s]':>19s} {'bare/full':>10s} "
+          f"{'reset full [ms]':>16s} {'no image':>9s}")
     for env_id, r in result["per_env"].items():
         print(f"{env_id:24s} {r['steps_per_s_full']:15.0f} {r['steps_per_s_no_image']:10.0f} "
-              f"{r['bare_sensor_per_s']:19.0f} {r['full_over_bare']:10.2f}")
+              f"{r['bare_sensor_per_s']:19.0f} {r['full_over_bare']:10.2f} {r['reset_ms_full']:16.1f} "
+              f"{r['reset_ms_no_image']:9.1f}")
     print(f"(pinned to core {result['pinned_core']}; {result['seconds_per_measure']} s per measure)")
     return 0
 

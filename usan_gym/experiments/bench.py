@@ -60,6 +60,23 @@ def steps_per_second(env_id: str, seconds: float, observe: Sequence[str] | None 
     return steps / elapsed
 
 
+def reset_ms(env_id: str, resets: int = 20, observe: Sequence[str] | None = None, seed: int = 0) -> float:
+    """Median wall time of one ``reset`` [ms] over ``resets`` seeds (after one warm-up reset).
+
+    With the image, a reset creates the PyBullet scene; without it, the scene is created only if
+    something renders (World.ensure_scene), so the reset is the layout, the people and the draws.
+    """
+    env = gym.make(env_id, observe=observe) if observe is not None else gym.make(env_id)
+    env.reset(seed=seed)
+    times = []
+    for offset in range(1, resets + 1):
+        t = time.perf_counter()
+        env.reset(seed=seed + offset)
+        times.append(time.perf_counter() - t)
+    env.close()
+    return float(np.median(times) * 1e3)
+
+
 def bare_sensor_rate(env_id: str, seconds: float, seed: int = 0) -> float:
     """Calls per second of the bare sensor computations of a step: the camera render and the laser cast."""
     env = gym.make(env_id)
@@ -72,7 +89,7 @@ def bare_sensor_rate(env_id: str, seconds: float, seed: int = 0) -> float:
 
 
 def bench_env(env_ids: Sequence[str], seconds: float = 3.0) -> dict[str, object]:
-    """``bench env``: steps/s with the full observation and without the image, the bare sensor cost."""
+    """``bench env``: steps/s with the full observation and without the image, the bare sensor cost, resets."""
     core = pin_to_one_core()
     per_env = {}
     for env_id in env_ids:
@@ -80,6 +97,8 @@ def bench_env(env_ids: Sequence[str], seconds: float = 3.0) -> dict[str, object]
         no_image = steps_per_second(env_id, seconds, observe=NO_IMAGE_KEYS)
         bare = bare_sensor_rate(env_id, seconds)
         per_env[env_id] = {
+            "reset_ms_full": reset_ms(env_id),
+            "reset_ms_no_image": reset_ms(env_id, observe=NO_IMAGE_KEYS),
             "steps_per_s_full": full,
             "steps_per_s_no_image": no_image,
             "bare_sensor_per_s": bare,
