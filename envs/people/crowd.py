@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from usan_gym.envs.layout import Layout, PersonSpec
+from usan_gym.envs.planar import PlanarSection
 from usan_gym.scenario import PeopleConfig, RobotConfig
 
 from .forces import ObstacleField, as_complex, driving_acceleration, obstacle_repulsion, pair_repulsion
@@ -23,6 +24,8 @@ WAYPOINT_RADIUS: float = 0.3
 QUEUE_WALK_SPEED: float = 0.6
 #: A leaving queue head is deactivated after this long at the latest [s].
 LEAVE_TIMEOUT: float = 20.0
+#: Boxes reaching below this height block a leaving head's way out (:func:`.queues.leave_waypoints`) [m].
+LEAVE_OBSTACLE_HEIGHT: float = 1.0
 #: Headings of walkers follow the velocity above this speed [m/s].
 HEADING_MIN_SPEED: float = 0.05
 #: Queue members closer than this to their slot stand there (they sway, velocity 0) [m].
@@ -117,6 +120,7 @@ class Crowd:
         self._speed = np.array(speeds, dtype=np.float64).reshape(n)
         self._leave_clock = np.zeros(n)
         self._obstacles = ObstacleField(layout)
+        self._leave_obstacles = PlanarSection(layout.boxes, 0.0, LEAVE_OBSTACLE_HEIGHT)
         self._init_sources()
         self._init_walkers(people)
         self._slot = np.zeros(n, dtype=np.complex128)
@@ -255,7 +259,7 @@ class Crowd:
             return
         q.members.pop(0)
         self._mode[head] = MODE_LEAVE
-        exit_path = leave_waypoints(self._anchor[head], q.axis, self.layout.bounds)
+        exit_path = leave_waypoints(self._anchor[head], q.axis, self.layout.bounds, self._leave_obstacles)
         self._waypoints[head, :2] = as_complex(exit_path)
         self._wp_count[head], self._wp_index[head] = 2, 0
         self._leave_clock[head] = 0.0

@@ -9,9 +9,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..planar import NO_HIT, PlanarSection
+
 #: A leaving queue head first walks this far perpendicular to the queue axis [m].
 LEAVE_SIDESTEP: float = 2.5
-#: A leaving queue head's final point stays this far inside the layout bounds [m].
+#: A leaving queue head's final point stays this far inside the layout bounds and off obstacles [m].
 LEAVE_MARGIN: float = 0.5
 
 
@@ -60,21 +62,30 @@ def ray_exit_distance(point: np.ndarray, direction: np.ndarray, bounds: Bounds) 
     return float(max(np.min(t), 0.0))
 
 
-def leave_waypoints(head: np.ndarray, axis: np.ndarray, bounds: Bounds) -> np.ndarray:
-    """Waypoints (2, 2) of a leaving queue head: a side step, then a point by the nearest bounds edge.
+def leave_waypoints(head: np.ndarray, axis: np.ndarray, bounds: Bounds,
+                    obstacles: PlanarSection | None = None) -> np.ndarray:
+    """Waypoints (2, 2) of a leaving queue head: a side step, then a point across the free room.
 
-    Of the two perpendiculars ``+-(-a_y, a_x)`` to the axis a, the one whose ray leaves the bounds first
-    (exit distance t_exit) is taken; the final point is at ``t_far = max(t_exit - LEAVE_MARGIN, 0)``
-    along it and the side step at ``min(LEAVE_SIDESTEP, t_far)``.
+    Of the two perpendiculars ``+-(-a_y, a_x)`` to the axis a, the one with the longer free run is taken:
+    the run ``t_free`` ends where the ray leaves the bounds or meets an obstacle's footprint, whichever
+    comes first. The final point is at ``t_far = max(t_free - LEAVE_MARGIN, 0)`` along it and the side step
+    at ``min(LEAVE_SIDESTEP, t_far)``. A queue's head stands at a machine against a wall, and the layout's
+    bounds are its regions' extent, not the room: the side nearer the bounds' edge often led into the wall,
+    where served people stood pressed until their leave timeout (20 s) beside the robot that came to join.
 
     Args:
         head: (2,) the head's position [m].
         axis: (2,) the queue axis (unit).
         bounds: Layout bounds (xmin, ymin, xmax, ymax) [m].
+        obstacles: The cross-section of the boxes people bump into (None: the bounds only).
     """
     perp = np.array([-axis[1], axis[0]])
-    exits = [ray_exit_distance(head, s * perp, bounds) for s in (1.0, -1.0)]
-    side = 1.0 if exits[0] <= exits[1] else -1.0
-    t_far = max(min(exits) - LEAVE_MARGIN, 0.0)
+    sides = np.array([perp, -perp])
+    free = np.array([ray_exit_distance(head, d, bounds) for d in sides])
+    if obstacles is not None:
+        hit = obstacles.cast(head, sides, 0.0)
+        free = np.minimum(free, np.where(hit == NO_HIT, np.inf, hit))
+    side = int(np.argmax(free))
+    t_far = max(float(free[side]) - LEAVE_MARGIN, 0.0)
     t_side = min(LEAVE_SIDESTEP, t_far)
-    return head[None, :] + np.array([[t_side], [t_far]]) * (side * perp)[None, :]
+    return head[None, :] + np.array([[t_side], [t_far]]) * sides[side][None, :]

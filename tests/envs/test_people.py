@@ -257,6 +257,29 @@ def test_queue_keeps_order_and_advances():
     assert np.allclose(crowd.queue_tail_goal(0), q.service_point)
 
 
+def test_a_served_head_leaves_through_the_room_not_into_the_wall_beside_the_queue():
+    """A wall runs 1 m beside the queue, inside the layout's bounds (which reach 2 m that side).
+
+    The perpendicular nearer the bounds' edge leads into the wall; the head takes the free side, walks
+    across the room and is gone at its last waypoint, well before the leave timeout (20 s).
+    """
+    layout = queue_layout()
+    wall = Box("wall", (5.0, 1.1, 1.0), (12.0, 0.2, 2.0))  # inner face at y = 1.0
+    layout = Layout(bounds=(-1.0, -8.0, 10.0, 2.0), boxes=[*layout.boxes, wall], regions=[], people=layout.people,
+                    robot_start=layout.robot_start, waypoints=layout.waypoints, queues=layout.queues)
+    crowd = Crowd(layout, PeopleConfig(queue_service_time=Range(1.0, 1.0)), np.random.default_rng(1), DT)
+    run(crowd, 12)
+    assert crowd._mode[0] == MODE_LEAVE
+    lowest, top = 0.0, -np.inf
+    for _ in range(150):
+        crowd.step(FAR_ROBOT, STILL)
+        if not crowd.active[0]:
+            break
+        lowest, top = min(lowest, crowd.positions[0, 1]), max(top, crowd.positions[0, 1])
+    assert not crowd.active[0], "the leaver was still there after 15 s"
+    assert top < 0.5 and lowest < -5.0  # away from the wall, across the room
+
+
 def standing_layout() -> Layout:
     art = Box("artwork", (5.0, 4.0, 1.5), (1.0, 0.05, 0.8))
     group = GroupSpec(np.array([2.0, -2.0]), 1.0, [1, 2], 0.6, np.array([3.0, -2.0, np.pi]))
