@@ -214,23 +214,37 @@ class SocialGoal:
 
 
 def follow_tail(held: np.ndarray, spacing: float, people: np.ndarray, gate: float,
-                max_range: float = np.inf) -> np.ndarray | None:
+                max_range: float = np.inf, service_point: np.ndarray | None = None) -> np.ndarray | None:
     """A queue goal (3,) re-estimated from its tail person alone, or None.
 
-    The held goal faces the queue, so its tail person stands ``spacing`` [m] ahead of it along its yaw;
-    the tracked person (P, 2) nearest that point is taken for them, and the goal is ``spacing`` behind
-    that person, with the held yaw (robot frame throughout). None when nobody is within ``gate`` [m] of
-    that point, or the held goal is farther than ``max_range`` [m] from the robot.
+    The held goal faces the queue, so its tail person stood ``spacing`` [m] ahead of it along its yaw.
+    The queue advances as its head is served, so the tail person is looked for on the slots
+    ``held + j spacing f`` (f the held facing), ``j = 1, 2, ...`` up to the ``service_point``'s slot (only
+    ``j = 1`` without one): the nearest slot with a tracked person (P, 2) within ``gate`` [m] holds the
+    tail, and the goal is ``spacing`` behind that person, with the held yaw (robot frame throughout).
+    With a service point and nobody on any slot, the queue has emptied: the goal is the service point
+    (the next customer stands there). None when the held goal is farther than ``max_range`` [m] from the
+    robot, or without a service point nobody is within ``gate`` of the first slot.
     """
-    if not len(people) or gate <= 0.0 or np.linalg.norm(held[:2]) > max_range:
+    if gate <= 0.0 or np.linalg.norm(held[:2]) > max_range:
         return None
     facing = np.array([np.cos(held[2]), np.sin(held[2])])
-    distances = np.linalg.norm(people - (held[:2] + spacing * facing), axis=1)
-    nearest = int(np.argmin(distances))
-    if distances[nearest] > gate:
+    slots = 1
+    if service_point is not None:
+        ahead = float((np.asarray(service_point, dtype=np.float64)[:2] - held[:2]) @ facing)
+        slots = max(1, int(np.floor(ahead / spacing + 0.5)))
+    places = held[:2] + spacing * np.arange(1, slots + 1)[:, None] * facing  # (slots, 2), nearest first
+    people = np.asarray(people, dtype=np.float64).reshape(-1, 2)
+    if len(people):
+        distances = np.linalg.norm(people[None, :, :] - places[:, None, :], axis=2)  # (slots, P)
+        occupied = np.flatnonzero(distances.min(axis=1) <= gate)
+        if len(occupied):
+            tail = people[int(np.argmin(distances[occupied[0]]))]
+            point = tail - spacing * facing
+            return np.array([point[0], point[1], float(held[2])])
+    if service_point is None:
         return None
-    point = people[nearest] - spacing * facing
-    return np.array([point[0], point[1], float(held[2])])
+    return np.array([float(service_point[0]), float(service_point[1]), float(held[2])])
 
 
 class SocialGoals:
@@ -238,7 +252,9 @@ class SocialGoals:
 
     A queue goal also follows the queue's tail person while the queue is not perceived
     (:func:`follow_tail`, ``tail_gate``): standing behind the tail, the robot sees only that person (they
-    hide the others from the laser), and the queue keeps moving as its head is served.
+    hide the others from the laser), and the queue keeps moving as its head is served, down to fewer
+    people than a queue needs to be perceived (``min_group_size``) and to none: then the goal (the queue's
+    service point) is where to stand.
 
     Args:
         join_goal_distance: See :func:`join_goal` [m].
@@ -254,6 +270,8 @@ class SocialGoals:
         """Forget the held goal (a new episode)."""
         self.filter.reset()
         self._queue_spacing: float | None = None  # [m] goal to tail person of the last queue estimate
+        # readings of each kind since the held goal was set (a queue's goal follows its tail when unseen)
+        self._votes = {Context.QUEUE: 0, Context.O_FORMATION: 0}
 
     def update(self, group: Context | None, members: np.ndarray | None, goal: np.ndarray,
                odom: np.ndarray, people: np.ndarray | None = None) -> SocialGoal:
@@ -267,14 +285,25 @@ class SocialGoals:
             people: (P, 2) every tracked person [m], robot frame, for :func:`follow_tail` (None: not followed).
         """
         estimate = join_goal(group, members, goal, self.join_goal_distance)
-        if estimate is not None:
-            is_queue = group is Context.QUEUE
-            self._queue_spacing = float(np.min(np.linalg.norm(members - estimate[:2], axis=1))) if is_queue else None
-        elif people is not None and self._queue_spacing is not None and self.filter.goal is not None:
+        kind = None if estimate is None else group
+        if kind is Context.QUEUE:
+            self._queue_spacing = float(np.min(np.linalg.norm(members - estimate[:2], axis=1)))
+        if kind is not None:
+            self._votes[kind] += 1
+        elif (people is not None and self._queue_spacing is not None and self.filter.goal is not None
+              and self._votes[Context.QUEUE] > self._votes[Context.O_FORMATION]):
+            # A queue of two or three plus a passer-by reads as a circle for a few frames: the held goal is a
+            # queue's while most of the readings that set it were queues.
             cfg = self.filter.config
             estimate = follow_tail(self.filter.held(odom), self._queue_spacing,
-                                   np.asarray(people, dtype=np.float64).reshape(-1, 2), cfg.tail_gate, cfg.tail_range)
+                                   np.asarray(people, dtype=np.float64).reshape(-1, 2), cfg.tail_gate, cfg.tail_range,
+                                   service_point=goal)
+        before = None if self.filter.goal is None else self.filter.goal[:2].copy()
         pose = self.filter.update(estimate, odom)
         if pose is None:
             self._queue_spacing = None
+            self._votes = dict.fromkeys(self._votes, 0)
+        elif kind is not None and (before is None
+                                   or np.linalg.norm(self.filter.goal[:2] - before) >= self.filter.config.jump):
+            self._votes = {**dict.fromkeys(self._votes, 0), kind: 1}  # a new goal: its readings start now
         return SocialGoal(estimate, pose)

@@ -15,9 +15,9 @@ Behaviours (:data:`usan_gym.envs.layout.BEHAVIOURS`):
   a reported velocity of zero.
 * ``queue`` members wait at slots ``service_point + k * spacing * axis`` (k = 0 is the head). The head
   is served for a sampled service time, then leaves as a social-force walker (sideways, then across
-  the room, on the side with the longer free run: :func:`.queues.leave_waypoints`) and is deactivated; the others move up one slot at
-  :data:`QUEUE_WALK_SPEED`, keeping their order, facing the service point, and wait instead of
-  stepping towards a robot in their way (``people.reactions.queue_yield``).
+  the room, on the side with the longer free run: :func:`.queues.leave_waypoints`) and is deactivated;
+  the others move up one slot at :data:`QUEUE_WALK_SPEED`, keeping their order, facing the service
+  point, and wait instead of stepping towards a robot in their way (``people.reactions.queue_yield``).
 
 Inactive people neither move nor repel. Internally the force computations hold 2D vectors as complex
 numbers ``x + i y`` (a rotation is a product, a dot product ``a . b = Re(a conj(b))``), which halves

@@ -199,6 +199,45 @@ def test_follow_tail_reestimates_the_goal_behind_the_tail_person() -> None:
     assert follow_tail(held, 0.9, people, 0.6, max_range=1.5) is None  # the robot not at the tail: not followed
 
 
+def test_follow_tail_finds_a_tail_that_advanced_by_whole_slots_and_the_empty_queue() -> None:
+    held = np.array([0.0, 0.0, 0.0])  # facing +x: the tail stood at (1, 0); the service point 4 spacings ahead
+    machine = np.array([4.0, 0.0])
+    advanced = np.array([[2.05, 0.1], [3.0, 0.0]])  # served twice: the tail now stands on the second slot
+    assert follow_tail(held, 1.0, advanced, 0.6, service_point=machine) == pytest.approx([1.05, 0.1, 0.0])
+    assert follow_tail(held, 1.0, advanced, 0.6) is None  # without the service point only the first slot
+    walker = np.array([[2.0, 3.0]])  # nobody on the line any more: the next customer stands at the machine
+    assert follow_tail(held, 1.0, walker, 0.6, service_point=machine) == pytest.approx([4.0, 0.0, 0.0])
+    assert follow_tail(held, 1.0, np.zeros((0, 2)), 0.6, service_point=machine) == pytest.approx([4.0, 0.0, 0.0])
+
+
+def test_a_queue_read_as_a_circle_for_a_few_frames_is_still_followed() -> None:
+    """JoinQueue development seed 700065: two people left in the queue plus a leaver read as a circle for a
+    few frames, then as nothing (a queue needs three); the held goal must still follow the tail up."""
+    queue = np.array([[2.8, 0.0], [1.8, 0.0], [0.8, 0.0]])
+    machine, odom = np.array([3.8, 0.0]), np.zeros(3)
+    stage = SocialGoals(2.0)
+    _confirmed(stage.update, Context.QUEUE, queue, machine, odom, queue)
+    for _ in range(10):
+        stage.update(Context.QUEUE, queue, machine, odom, queue)
+    ring = np.array([[2.8, 0.0], [1.8, 0.0], [2.3, 1.2]])  # the first two and a leaver, by the machine
+    for _ in range(FILTER.confirm - 1):
+        stage.update(Context.O_FORMATION, ring, machine, odom, ring)
+    served = np.array([[2.8, 0.0], [1.8, 0.0]])  # the third served... the last two stand, a queue too short to see
+    for _ in range(FILTER.confirm + 2):
+        out = stage.update(None, None, machine, odom, served)
+    assert out.pose[:2] == pytest.approx([0.8, 0.0], abs=0.1)  # behind the tail, which is one slot on
+    circle = SocialGoals(2.0)  # a group read as a group most of the time is not followed as a queue
+    _confirmed(circle.update, Context.O_FORMATION, ring, machine, odom)
+    for _ in range(10):
+        circle.update(Context.O_FORMATION, ring, machine, odom, ring)
+    slot = circle.filter.goal.copy()
+    for _ in range(3):
+        circle.update(Context.QUEUE, queue, machine, odom, queue)
+    for _ in range(FILTER.confirm + 2):
+        circle.update(None, None, machine, odom, served)
+    assert circle.filter.goal is not None and np.linalg.norm(circle.filter.goal[:2] - slot[:2]) < FILTER.jump
+
+
 def test_social_goals_follow_a_queue_whose_tail_hides_the_rest() -> None:
     # JoinQueue development seed 700009: behind the tail, the tracker saw only the tail person; the held
     # goal was forgotten after `missing` steps while the queue moved on, and the robot timed out.
