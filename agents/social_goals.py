@@ -295,8 +295,7 @@ class SocialGoals:
             # A queue of two or three plus a passer-by reads as a circle for a few frames: the held goal is a
             # queue's while most of the readings that set it were queues.
             cfg = self.filter.config
-            estimate = follow_tail(self.filter.held(odom), self._queue_spacing,
-                                   np.asarray(people, dtype=np.float64).reshape(-1, 2), cfg.tail_gate, cfg.tail_range,
+            estimate = follow_tail(self.filter.held(odom), self._queue_spacing, people, cfg.tail_gate, cfg.tail_range,
                                    service_point=goal)
         before = None if self.filter.goal is None else self.filter.goal[:2].copy()
         pose = self.filter.update(estimate, odom)

@@ -173,27 +173,21 @@ class World:
         self._builds += 1
         self._layout = layout
         # Textures are drawn in the boxes' order; wall/floor styles are shared per episode, objects unique.
-        self._pending_textures: dict[int, tuple[str, np.ndarray]] = {}
-        shared: dict[str, tuple[str, np.ndarray]] = {}
+        self._pending_textures = {}
+        drawn: dict[object, tuple[str, np.ndarray]] = {}
         for i, box in enumerate(layout.boxes):
             if box.texture is None:
                 continue
-            if box.texture in ("painting", "machine"):
-                pixels = generate_texture(box.texture, rng, TEXTURE_SIZE)
-                self._pending_textures[i] = (f"e{self._builds}_b{i}", pixels)
-            else:
-                if box.texture not in shared:
-                    shared[box.texture] = (f"e{self._builds}_b{i}",
-                                           generate_texture(box.texture, rng, TEXTURE_SIZE))
-                self._pending_textures[i] = shared[box.texture]
+            key = (box.texture, i) if box.texture in ("painting", "machine") else box.texture
+            if key not in drawn:
+                drawn[key] = (f"e{self._builds}_b{i}", generate_texture(box.texture, rng, TEXTURE_SIZE))
+            self._pending_textures[i] = drawn[key]
         self._scene_built = False
-        # as PyBullet will hold them once built: the robot at the origin, everyone parked until set_people
+        # the robot at the origin, everyone out of the scene until set_people (ensure_scene pushes the poses)
         n_people = len(layout.people)
         self._robot_pose = np.zeros(3)
         self._people_xy = np.zeros((n_people, 2))
         self._people_headings = np.zeros(n_people)
-        self._people_parked = np.ones(n_people, dtype=bool)
-        self._bodies_synced = True
         self._laser_plane = PlanarSection(layout.boxes, self.laser_config.mount_height)
         self._footprint_band = PlanarSection(layout.boxes, ROBOT_BASE_Z - ROBOT_BODY_HEIGHT / 2,
                                              ROBOT_BASE_Z + ROBOT_BODY_HEIGHT / 2)

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..planar import NO_HIT, PlanarSection
+from ..planar import PlanarSection
 
 #: A leaving queue head first walks this far perpendicular to the queue axis [m].
 LEAVE_SIDESTEP: float = 2.5
@@ -83,8 +83,7 @@ def leave_waypoints(head: np.ndarray, axis: np.ndarray, bounds: Bounds,
     sides = np.array([perp, -perp])
     free = np.array([ray_exit_distance(head, d, bounds) for d in sides])
     if obstacles is not None:
-        hit = obstacles.cast(head, sides, 0.0)
-        free = np.minimum(free, np.where(hit == NO_HIT, np.inf, hit))
+        free = np.minimum(free, obstacles.cast(head, sides, 0.0))  # a miss reads NO_HIT = inf
     side = int(np.argmax(free))
     t_far = max(float(free[side]) - LEAVE_MARGIN, 0.0)
     t_side = min(LEAVE_SIDESTEP, t_far)
