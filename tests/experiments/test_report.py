@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from usan_gym.experiments.report import build_report, missing_jobs, read_episodes, run_study, write_episodes
+from usan_gym.experiments.jobs import Job
+from usan_gym.experiments.report import _batches, build_report, missing_jobs, read_episodes, run_study, write_episodes
 from usan_gym.experiments.runner import EpisodeRecord
 
 ENV = "usan/Hallway-v0"
@@ -74,6 +75,15 @@ def test_study_runs_resumes_and_reports(tmp_path: Path) -> None:
     assert json.loads((out / "report.json").read_text())["config"]["episodes"] == 3
     for png in ("outcomes.png", "violations.png"):
         assert (out / png).stat().st_size > 5000
+
+
+def test_batches_come_in_job_order_a_chunk_at_a_time_and_refuse_an_unknown_backend() -> None:
+    jobs = [Job(ENV, "random", seed) for seed in range(50, 55)]
+    batches = list(_batches(jobs, 1, "local", chunk=2))
+    assert [len(b) for b in batches] == [2, 2, 1]
+    assert [r.seed for b in batches for r in b] == [j.seed for j in jobs]
+    with pytest.raises(ValueError, match="unknown backend"):
+        list(_batches(jobs, 1, "slurm", chunk=2))
 
 
 def test_report_cli_refuses_an_unknown_agent(tmp_path: Path) -> None:

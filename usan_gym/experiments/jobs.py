@@ -8,7 +8,7 @@ and seed. The Ray backend (:mod:`usan_gym.experiments.ray_backend`) runs the sam
 from __future__ import annotations
 
 import multiprocessing as mp
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -50,12 +50,22 @@ def run_job(job: Job) -> EpisodeRecord:
     return record
 
 
+def iter_local(jobs: Sequence[Job], workers: int) -> Iterator[EpisodeRecord]:
+    """Run jobs in ``workers`` processes (1 = in this process), yielding each record in job order.
+
+    One pool serves every job, so each worker starts (imports, CNN, envs) once and keeps its (env, agent)
+    cache, and a slow episode holds up only the results queued behind it, not an idle worker.
+    """
+    if workers <= 1:
+        yield from map(run_job, jobs)
+        return
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(workers) as pool:
+        yield from pool.imap(run_job, jobs)
+
+
 def run_local(jobs: Sequence[Job], workers: int, progress: Callable[[Iterable], Iterable] | None = None
               ) -> list[EpisodeRecord]:
     """Run jobs in ``workers`` processes (1 = in this process); results in job order."""
     wrap = progress or (lambda it: it)
-    if workers <= 1:
-        return [r for r in wrap(map(run_job, jobs))]
-    ctx = mp.get_context("spawn")
-    with ctx.Pool(workers) as pool:
-        return list(wrap(pool.imap(run_job, jobs)))
+    return list(wrap(iter_local(jobs, workers)))

@@ -15,7 +15,7 @@ import csv
 import json
 import math
 import os
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from usan_gym.experiments.jobs import Job, run_local
+from usan_gym.experiments.jobs import Job, iter_local
 from usan_gym.experiments.plots import plot_outcome_bars, plot_violation_bars
 from usan_gym.experiments.ray_backend import run_ray
 from usan_gym.experiments.runner import EpisodeRecord, applies
@@ -148,12 +148,26 @@ def missing_jobs(env_ids: Sequence[str], agents: Sequence[str], seeds: Sequence[
     return [Job(e, a, s) for e in env_ids for a in agents for s in seeds if (e, a, s) not in have and applies(a, e)]
 
 
-def _runner(backend: str) -> Callable[[Sequence[Job], int], list[EpisodeRecord]]:
+def _batches(jobs: Sequence[Job], workers: int, backend: str, chunk: int) -> Iterator[list[EpisodeRecord]]:
+    """The jobs' records in job order, ``chunk`` at a time (the last batch may be shorter).
+
+    Locally one worker pool runs every job (:func:`iter_local`: workers start once and are never idle
+    between batches); Ray runs each batch as tasks on its reused workers.
+    """
     if backend == "local":
-        return lambda jobs, workers: run_local(jobs, workers)
-    if backend == "ray":
-        return lambda jobs, workers: run_ray(jobs, workers)
-    raise ValueError(f"unknown backend {backend!r} (local, ray)")
+        batch: list[EpisodeRecord] = []
+        for record in iter_local(jobs, workers):
+            batch.append(record)
+            if len(batch) == chunk:
+                yield batch
+                batch = []
+        if batch:
+            yield batch
+    elif backend == "ray":
+        for start in range(0, len(jobs), chunk):
+            yield run_ray(jobs[start:start + chunk], workers)
+    else:
+        raise ValueError(f"unknown backend {backend!r} (local, ray)")
 
 
 def run_study(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed: int, out: Path,
@@ -175,7 +189,8 @@ def run_study(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed
     """
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
-    run = _runner(backend)
+    if backend not in ("local", "ray"):
+        raise ValueError(f"unknown backend {backend!r} (local, ray)")
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "episodes.csv"
     seeds = list(range(seed, seed + episodes))
@@ -183,9 +198,8 @@ def run_study(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed
     todo = missing_jobs(env_ids, agents, seeds, records)
     chunk = max(4, 4 * workers)
     with tqdm(total=len(todo), desc="study episodes", unit="ep", disable=not show_progress) as bar:
-        for start in range(0, len(todo), chunk):
-            batch = todo[start:start + chunk]
-            records += run(batch, workers)
+        for batch in _batches(todo, workers, backend, chunk):
+            records += batch
             write_episodes(records, csv_path)
             bar.update(len(batch))
     wanted = {(e, a, s) for e in env_ids for a in agents for s in seeds}
