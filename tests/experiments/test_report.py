@@ -9,7 +9,15 @@ from pathlib import Path
 import pytest
 
 from usan_gym.experiments.jobs import Job
-from usan_gym.experiments.report import _batches, build_report, missing_jobs, read_episodes, run_study, write_episodes
+from usan_gym.experiments.report import (
+    _batches,
+    build_report,
+    missing_jobs,
+    read_episodes,
+    run_study,
+    summary_section,
+    write_episodes,
+)
 from usan_gym.experiments.runner import EpisodeRecord
 
 ENV = "usan/Hallway-v0"
@@ -75,6 +83,22 @@ def test_study_runs_resumes_and_reports(tmp_path: Path) -> None:
     assert json.loads((out / "report.json").read_text())["config"]["episodes"] == 3
     for png in ("outcomes.png", "violations.png"):
         assert (out / png).stat().st_size > 5000
+
+
+def test_the_summary_tables_count_successes_and_give_each_agent_a_claim_verdict() -> None:
+    def episode(agent: str, seed: int, success: bool, right: float) -> EpisodeRecord:
+        metrics = {"right_side_ratio": right, "collision_human": float(not success)}
+        return EpisodeRecord(ENV, agent, seed, 10, 1.0, "success" if success else "collision_human", metrics)
+
+    usan = [episode("usan", s, True, 0.9) for s in range(10)]
+    dwa = [episode("dwa", s, s < 7, 0.1 + 0.02 * s) for s in range(10)]
+    oracle = [episode("oracle", s, True, 0.9) for s in range(10)]
+    report = build_report(usan + dwa + oracle, {"reference": "usan", "seed": 0, "episodes": 10,
+                                                "agents": ["usan", "dwa", "oracle"]})
+    text = "\n".join(summary_section(report))
+    assert "| usan | 10 [0.72, 1.00] |" in text
+    assert "| dwa | 7 [0.40, 0.89] (3 coll.) |" in text
+    assert "| Hallway | right_side_ratio | 0.90 [0.90, 0.90] | 0.19 (p 0.002, better) | 0.90 (p 1.000, tie) |" in text
 
 
 def test_batches_come_in_job_order_a_chunk_at_a_time_and_refuse_an_unknown_backend() -> None:

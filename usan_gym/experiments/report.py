@@ -365,14 +365,72 @@ def _claim_section(report: dict[str, Any], reference: str) -> list[str]:
     return [*lines, ""]
 
 
+def _short(env_id: str) -> str:
+    return env_id.removeprefix("usan/").removesuffix("-v0")
+
+
+def _success_cell(row: dict[str, Any]) -> str:
+    """``k [low, high]`` successes of n with the Wilson interval, and the collisions with people if any."""
+    n, success = row["episodes"], row["rates"]["success"]
+    people = row["metrics"].get("collision_human")
+    hits = round(people["mean"] * people["n"]) if people else 0
+    return f"{round(success['mean'] * n)} [{success['low']:.2f}, {success['high']:.2f}]" \
+        + (f" ({hits} coll.)" if hits else "")
+
+
+def _claim_cell(report: dict[str, Any], env_id: str, agent: str, reference: str) -> str:
+    """One agent's mean of the env's claim measure, with the paired p against the reference and the verdict."""
+    _, metric, higher = CLAIM_MEASURES[env_id]
+    entry = report["envs"][env_id]
+    mean = entry["agents"][agent]["metrics"].get(metric)
+    if agent == reference:
+        return _fmt(mean)
+    comparison = entry.get("paired", {}).get(agent, {}).get(metric)
+    if mean is None or comparison is None:
+        return "-"
+    verdict = {"no difference shown": "tie"}.get(v := claim_verdict(comparison, higher), v)
+    return f"{mean['mean']:.2f} (p {_p_text(comparison['p_value'])}, {verdict})"
+
+
+def summary_section(report: dict[str, Any]) -> list[str]:
+    """The two summary tables (the README's): successes per env and agent, and each env's claim measure.
+
+    Successes: count of n with the 95 % Wilson interval (collisions with people in brackets). Claim
+    measure (:data:`CLAIM_MEASURES`): the reference's mean [95 % bootstrap interval], every other agent's
+    mean with the paired Wilcoxon p against the reference and the verdict for the reference (better /
+    worse at p < :data:`CLAIM_ALPHA`, else tie).
+    """
+    reference = report["config"].get("reference", REFERENCE_AGENT)
+    envs = list(report["envs"])
+    agents = list(dict.fromkeys(a for e in envs for a in report["envs"][e]["agents"]))
+    lines = ["## Summary", "", "Successes (count, 95 % Wilson interval; collisions with people in brackets):", "",
+             "| agent | " + " | ".join(_short(e) for e in envs) + " |", "|---" * (len(envs) + 1) + "|"]
+    for agent in agents:
+        cells = [_success_cell(report["envs"][e]["agents"][agent]) if agent in report["envs"][e]["agents"] else "-"
+                 for e in envs]
+        lines.append(f"| {agent} | " + " | ".join(cells) + " |")
+    claim_envs = [e for e in envs if e in CLAIM_MEASURES and reference in report["envs"][e]["agents"]]
+    if claim_envs:
+        ordered = [reference, *(a for a in agents if a != reference)]
+        lines += ["", f"Each env's claim measure: `{reference}`'s mean [95 % bootstrap interval], the others' means "
+                  f"(paired Wilcoxon p against `{reference}`, verdict for `{reference}` at p < {CLAIM_ALPHA}):", "",
+                  "| env | measure | " + " | ".join(ordered) + " |", "|---" * (len(ordered) + 2) + "|"]
+        for env_id in claim_envs:
+            cells = [_claim_cell(report, env_id, a, reference) if a in report["envs"][env_id]["agents"] else "-"
+                     for a in ordered]
+            lines.append(f"| {_short(env_id)} | {CLAIM_MEASURES[env_id][1]} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
+
+
 def report_markdown(report: dict[str, Any]) -> str:
-    """``report.md``: the configuration, then one section per env (intervals, paired comparisons)."""
+    """``report.md``: the configuration, the summary tables, the claim per context, then one section per env."""
     cfg = report["config"]
     seeds = f"{cfg['seed']}-{cfg['seed'] + cfg['episodes'] - 1}"
     lines = ["# Study report", "",
              f"{cfg['episodes']} episodes per (env, agent), seeds {seeds}; agents {', '.join(cfg['agents'])}.",
              "Rates: 95 % Wilson intervals. Metrics: mean [95 % bootstrap interval] over the episodes where they "
              "apply.", ""]
+    lines += summary_section(report)
     lines += _claim_section(report, cfg.get("reference", REFERENCE_AGENT))
     lines.append("## Per env")
     lines.append("")
