@@ -29,11 +29,28 @@ def test_evaluate_one_short_episode_writes_its_files(tmp_path: Path) -> None:
 
 
 def test_results_do_not_depend_on_the_number_of_workers() -> None:
-    jobs = [Job("usan/Hallway-v0", "random", s) for s in (1, 2)]
+    # usan runs its CNN with torch's default threads in this process, with one thread per worker in the pool
+    jobs = [*(Job("usan/Hallway-v0", "random", s) for s in (1, 2)), Job("usan/Hallway-v0", "usan", 1)]
     one = run_local(jobs, workers=1)
     two = run_local(jobs, workers=2)
     assert [r.metrics for r in one] == [r.metrics for r in two]
     assert [r.outcome for r in one] == [r.outcome for r in two]
+    assert [r.total_reward for r in one] == [r.total_reward for r in two]
+
+
+def _torch_threads(_: int) -> int:
+    import torch
+
+    return torch.get_num_threads()
+
+
+def test_pool_workers_run_torch_on_one_thread() -> None:
+    import multiprocessing as mp
+
+    from usan_gym.experiments.jobs import _one_thread_per_worker
+
+    with mp.get_context("spawn").Pool(2, initializer=_one_thread_per_worker) as pool:
+        assert pool.map(_torch_threads, range(2)) == [1, 1]
 
 
 def test_rl_rows_only_where_the_policy_was_trained() -> None:

@@ -50,6 +50,21 @@ def run_job(job: Job) -> EpisodeRecord:
     return record
 
 
+def _one_thread_per_worker() -> None:
+    """Pool initializer: one torch intra-op thread per worker process.
+
+    torch's default (one thread per core) in each of ``workers`` processes oversubscribes the cores:
+    with 2 workers on 2 cores the CNN's batch-1 forward pass took 50-185 ms instead of 8 ms, spinning
+    threads waiting for each other. The CNN's outputs are the same with 1 or 2 threads (bit for bit,
+    tests/test_evaluate.py compares the workers' episodes with the in-process ones).
+    """
+    try:
+        import torch  # lazy: torch comes with the optional agents extra
+    except ImportError:
+        return
+    torch.set_num_threads(1)
+
+
 def iter_local(jobs: Sequence[Job], workers: int) -> Iterator[EpisodeRecord]:
     """Run jobs in ``workers`` processes (1 = in this process), yielding each record in job order.
 
@@ -60,7 +75,7 @@ def iter_local(jobs: Sequence[Job], workers: int) -> Iterator[EpisodeRecord]:
         yield from map(run_job, jobs)
         return
     ctx = mp.get_context("spawn")
-    with ctx.Pool(workers) as pool:
+    with ctx.Pool(workers, initializer=_one_thread_per_worker) as pool:
         yield from pool.imap(run_job, jobs)
 
 
