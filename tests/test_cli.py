@@ -103,6 +103,15 @@ def test_bench_env_json_keys(capsys: pytest.CaptureFixture[str]) -> None:
     assert 0.0 < result["reset_ms_no_image"] < result["reset_ms_full"]  # no PyBullet bodies without the camera
 
 
+def test_bench_evaluate_times_one_and_two_workers_and_refuses_an_unknown_agent() -> None:
+    from usan_gym.experiments.bench import bench_evaluate
+
+    result = bench_evaluate(episodes=2, agent="random")
+    assert result["agent"] == "random" and result["wall_s_1_worker"] > 0 and result["wall_s_2_workers"] > 0
+    with pytest.raises(ValueError, match="nobody"):
+        bench_evaluate(agent="nobody")
+
+
 def test_bench_planner_keys() -> None:
     from usan_gym.experiments.bench import bench_planner
 

@@ -19,7 +19,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     elif args.part == "train":
         result = training.bench_train(seconds=args.seconds)
     elif args.part == "evaluate":
-        result = bench_evaluate()
+        result = bench_evaluate(agent=args.agent, env_id=env_ids(args.envs or "usan/Hallway-v0")[0])
     else:
         result = bench_env(env_ids(args.envs or "usan/Hallway-v0"), seconds=args.seconds)
     if args.json or args.part != "env":
@@ -41,5 +41,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     bench.add_argument("part", choices=["env", "planner", "context", "train", "evaluate"], help="what to measure")
     bench.add_argument("--envs", default=None, help="env ids, comma separated, or 'all' (default Hallway)")
     bench.add_argument("--seconds", type=float, default=3.0, help="seconds per measurement")
+    bench.add_argument("--agent", default="usan", help="evaluate: the agent whose episodes are timed (default usan)")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
     bench.set_defaults(func=cmd_bench)

@@ -19,6 +19,7 @@ from usan_gym.agents.planner import TrajectoryPlanner
 from usan_gym.agents.scene import PerceivedGroup, Scene, scan_to_points
 from usan_gym.agents.usan_agent import UsanAgent
 from usan_gym.experiments.jobs import Job, run_local
+from usan_gym.experiments.runner import AGENT_FACTORIES, applies
 
 NO_IMAGE_KEYS = ("scan", "people", "people_mask", "goal", "velocity")
 
@@ -181,8 +182,14 @@ def bench_context(repeats: int = 50) -> dict[str, object]:
             "pinned_core": core}
 
 
-def bench_evaluate(episodes: int = 4, agent: str = "dwa", env_id: str = "usan/Hallway-v0") -> dict[str, object]:
-    """``bench evaluate``: wall-clock of the same evaluation jobs with 1 and 2 local worker processes."""
+def bench_evaluate(episodes: int = 4, agent: str = "usan", env_id: str = "usan/Hallway-v0") -> dict[str, object]:
+    """``bench evaluate``: wall-clock of the same evaluation jobs with 1 and 2 local worker processes.
+
+    The default agent is USAN, whose CNN is what oversubscribed the cores when each worker ran torch
+    on one thread per core (:func:`usan_gym.experiments.jobs.iter_local` gives each worker one).
+    """
+    if agent not in AGENT_FACTORIES or not applies(agent, env_id):
+        raise ValueError(f"agent {agent!r} has no episodes in {env_id}; available: {sorted(AGENT_FACTORIES)}")
     jobs = [Job(env_id, agent, 5000 + k) for k in range(episodes)]
     times = {}
     for workers in (1, 2):
