@@ -67,6 +67,9 @@ CLAIM_MEASURES: dict[str, tuple[str, str, bool]] = {
     "usan/MultiContext-v0": ("building tour", "personal_space_time", False),
 }
 
+#: The job runners a study can use.
+BACKENDS: tuple[str, ...] = ("local", "ray")
+
 #: Significance level of the claim table's verdicts.
 CLAIM_ALPHA = 0.05
 
@@ -167,7 +170,7 @@ def _batches(jobs: Sequence[Job], workers: int, backend: str, chunk: int) -> Ite
         for start in range(0, len(jobs), chunk):
             yield run_ray(jobs[start:start + chunk], workers)
     else:
-        raise ValueError(f"unknown backend {backend!r} (local, ray)")
+        raise ValueError(f"unknown backend {backend!r} {BACKENDS}")
 
 
 def run_study(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed: int, out: Path,
@@ -189,8 +192,8 @@ def run_study(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed
     """
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
-    if backend not in ("local", "ray"):
-        raise ValueError(f"unknown backend {backend!r} (local, ray)")
+    if backend not in BACKENDS:  # before anything is written
+        raise ValueError(f"unknown backend {backend!r} {BACKENDS}")
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "episodes.csv"
     seeds = list(range(seed, seed + episodes))
@@ -374,8 +377,8 @@ def _success_cell(row: dict[str, Any]) -> str:
     n, success = row["episodes"], row["rates"]["success"]
     people = row["metrics"].get("collision_human")
     hits = round(people["mean"] * people["n"]) if people else 0
-    return f"{round(success['mean'] * n)} [{success['low']:.2f}, {success['high']:.2f}]" \
-        + (f" ({hits} coll.)" if hits else "")
+    collisions = f" ({hits} coll.)" if hits else ""
+    return f"{round(success['mean'] * n)} [{success['low']:.2f}, {success['high']:.2f}]{collisions}"
 
 
 def _claim_cell(report: dict[str, Any], env_id: str, agent: str, reference: str) -> str:
@@ -388,7 +391,8 @@ def _claim_cell(report: dict[str, Any], env_id: str, agent: str, reference: str)
     comparison = entry.get("paired", {}).get(agent, {}).get(metric)
     if mean is None or comparison is None:
         return "-"
-    verdict = {"no difference shown": "tie"}.get(v := claim_verdict(comparison, higher), v)
+    verdict = claim_verdict(comparison, higher)
+    verdict = "tie" if verdict == "no difference shown" else verdict
     return f"{mean['mean']:.2f} (p {_p_text(comparison['p_value'])}, {verdict})"
 
 
