@@ -211,7 +211,7 @@ class SocialNavEnv(gym.Env):
             time=self._steps * self.dt, robot_pose=self._pose.copy(), robot_velocity=self._velocity.copy(),
             people_positions=self.crowd.positions.copy(), people_velocities=self.crowd.velocities.copy(),
             people_headings=self.crowd.headings.copy(), people_active=self.crowd.active.copy(),
-            waypoint_index=self._waypoint,
+            waypoint_index=self._waypoint, people_disturbance=self.crowd.disturbance.copy(),
         )
 
     def _queue_positions(self) -> list[np.ndarray]:
@@ -276,6 +276,7 @@ class SocialNavEnv(gym.Env):
             "o_space": w.o_space * flags["o_space"] * dt,
             "queue_cut": w.queue_cut * flags["queue_cut"],
             "left_side": w.left_side * flags["left_side"] * dt,
+            "disturbance": w.disturbance * float(self.state.people_disturbance.sum()),
             "time": w.time * dt,
         }
 

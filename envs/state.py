@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -20,6 +20,8 @@ class WorldState:
         people_headings: (P,) [rad].
         people_active: (P,) bool: False for people who have left the scene.
         waypoint_index: Index of the tour waypoint the robot is heading for.
+        people_disturbance: (P,) velocity change the robot forced on each person in the step that led
+            here [m/s] (``Crowd.disturbance``; empty when not simulated).
     """
 
     time: float
@@ -30,6 +32,7 @@ class WorldState:
     people_headings: np.ndarray
     people_active: np.ndarray
     waypoint_index: int = 0
+    people_disturbance: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def robot_xy(self) -> np.ndarray:

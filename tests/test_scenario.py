@@ -66,6 +66,7 @@ BASE = {"name": "t", "description": "d", "layout": {"kind": "hallway"}}
         ({"robot": {"v_min": 1.0, "v_max": 0.5}}, "robot.v_min", "below v_max"),
         ({"task": {"max_episode_steps": 0}}, "task.max_episode_steps", "greater than 0"),
         ({"rewards": {"progress": True}}, "rewards.progress", "number"),
+        ({"rewards": {"disturbance": 0.1}}, "rewards.disturbance", "less than or equal to 0"),
         ({"appearance": {"palette": ["sepia"]}}, "appearance.palette", "unknown values"),
         ({"wat": 1}, "wat", "unknown key"),
     ],

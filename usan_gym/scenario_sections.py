@@ -14,7 +14,15 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 import pydantic
-from pydantic import AfterValidator, Field, NonNegativeFloat, NonNegativeInt, PositiveFloat, PositiveInt
+from pydantic import (
+    AfterValidator,
+    Field,
+    NonNegativeFloat,
+    NonNegativeInt,
+    NonPositiveFloat,
+    PositiveFloat,
+    PositiveInt,
+)
 
 from usan_gym.config import Items, StrictModel
 from usan_gym.types import OBSERVATION_KEYS, RobotLimits
@@ -491,6 +499,14 @@ class RewardConfig(ScenarioModel):
     """Once per crossing of a queue line (negative)."""
     left_side: float = -0.2
     """Per second left of the hallway centre line while passing (negative)."""
+    disturbance: NonPositiveFloat = 0.0
+    """Per m/s of velocity change the robot forces on people (zero or negative; the ``people_disturbance``
+    metric: walkers keeping clear of the robot, standing people stepping back or making room). Off by
+    default: it was added to test whether the blind straight drive out-earns USAN in Other because the
+    walkers make way for it, and on development seeds 0-23 it does not (the straight drive forces
+    6.20 m/s per episode on the walkers, USAN 6.30, USAN with the true context 6.62), so no weight of
+    it changes the audit's order there. A policy trained to push through people who yield can be
+    charged for it here (for example -0.1: a forced 1 m/s costs half a second of ``time``)."""
     time: float = -0.2
     """Per second (negative; see the class docstring for how it is bounded)."""
     waypoint: float = 2.0

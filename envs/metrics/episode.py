@@ -54,6 +54,10 @@ class EpisodeMetrics:
       forward speed series (reset state first) by finite differences (``accelerations``, ``jerks``);
       0 while too few samples.
     - ``stalled_time`` [s]: time with |v| < stop_speed.
+    - ``people_disturbance`` [m/s]: sum over steps and people of ``state.people_disturbance``, the
+      velocity changes the robot forced on people (walkers keeping clear of it, standing people stepping
+      back or making room; ``Crowd.disturbance``). The distance metrics charge the robot for being near
+      people; this one charges it for the people who had to get out of its way.
     """
 
     def __init__(
@@ -215,6 +219,7 @@ class EpisodeMetrics:
         self._sum_abs_j = 0.0
         self._n_j = 0
         self._stalled_steps = 0
+        self._disturbance = 0.0
 
     def update(self, state: WorldState, queue_positions: list[np.ndarray] | None = None) -> dict[str, float]:
         """Advance one control step to ``state`` and return this step's flags for the rewards.
@@ -253,6 +258,7 @@ class EpisodeMetrics:
         cut = self._queue_step(state, xy, queue_positions)
         left = self._corridor_step(state, x, y)
         self._update_speed(float(state.robot_velocity[0]))
+        self._disturbance += float(state.people_disturbance.sum())
         self._prev_xy = xy.copy()
         self._last_state = state
         return {
@@ -322,6 +328,8 @@ class EpisodeMetrics:
         out["max_abs_acceleration"] = float(self._max_abs_a)
         out["mean_abs_jerk"] = float(self._sum_abs_j / self._n_j) if self._n_j else 0.0
         out["stalled_time"] = self._stalled_steps * dt
+        if self._has_people:
+            out["people_disturbance"] = self._disturbance
         return out
 
     def finalize(

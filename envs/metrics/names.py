@@ -39,6 +39,7 @@ SUPPLEMENTARY_METRICS: tuple[str, ...] = (
     "max_abs_acceleration",
     "passing_margin",
     "passing_margin_ratio",
+    "people_disturbance",
 )
 
 #: Keys of the per-step dictionary returned by ``EpisodeMetrics.update`` (each 0.0 or 1.0).

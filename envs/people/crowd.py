@@ -89,6 +89,12 @@ class Crowd:
         velocities: (P, 2) [m/s] (zero for standing and inactive people).
         headings: (P,) [rad].
         active: (P,) bool; False once a person has left the scene.
+        disturbance: (P,) magnitude of the velocity change the robot forced on each person in the last
+            step [m/s]: for walkers the robot's social force times dt plus the velocity towards the robot
+            that :func:`keep_off_robot` removed, for reacting standing people the change of their reaction
+            velocity (:meth:`_count_reactions`); zero for everyone else. What people spend avoiding the
+            robot, which the robot's own distance to them does not show (a walker who steps aside keeps
+            the robot's personal-space time low).
         time: Time since construction [s].
     """
 
@@ -115,6 +121,9 @@ class Crowd:
         self._za, self._zv = as_complex(self._anchor), as_complex(self.velocities)
         self.headings = np.array([facing(p, layout) for p in people], dtype=np.float64)
         self.active = np.ones(n, dtype=bool)
+        self.disturbance = np.zeros(n)
+        self._reaction_velocity = np.zeros((n, 2))
+        self._reacted = False
         self._mode = np.full(n, MODE_STAND, dtype=np.int64)
         speeds = [p.speed if p.speed > 0 else config.walker_speed.mid for p in people]
         self._speed = np.array(speeds, dtype=np.float64).reshape(n)
@@ -223,6 +232,7 @@ class Crowd:
             robot_velocity_xy: (2,) robot velocity in the world frame [m/s].
         """
         self.time += self.dt
+        self.disturbance = np.zeros(self._n)
         for q in self._queues:
             self._serve(q)
         robot = np.asarray(robot_xy, dtype=np.float64)[:2]
@@ -241,6 +251,21 @@ class Crowd:
             self.positions = self._anchor.copy()
         self.velocities[standing | ~self.active] = 0.0
         self.velocities[reacting] = reaction_velocity
+        self._count_reactions(reacting, reaction_velocity)
+
+    def _count_reactions(self, reacting: np.ndarray, reaction_velocity: np.ndarray) -> None:
+        """Add the change of every reacting person's velocity (starting, keeping on, stopping) to :attr:`disturbance`.
+
+        Standing people move only because of the robot, so the whole change of their reaction velocity is
+        forced: a spectator stepping back at 0.3 m/s and stopping again counts 0.6 m/s.
+        """
+        if len(reacting) == 0 and not self._reacted:  # the usual step: nobody reacts, nobody stops reacting
+            return
+        now = np.zeros((self._n, 2))
+        now[reacting] = reaction_velocity
+        change = now - self._reaction_velocity
+        self.disturbance += np.hypot(change[:, 0], change[:, 1])
+        self._reaction_velocity, self._reacted = now, len(reacting) > 0
 
     # ------------------------------------------------------------------------------------ queues
 
@@ -376,16 +401,19 @@ class Crowd:
         self._source_on[:n] = self.active
         self._source_z[:n], self._source_z[n] = self._za, robot_z
         self._source_v[:n], self._source_v[n] = self._zv, robot_v
-        acc += pair_repulsion(
+        repulsion, from_robot = pair_repulsion(
             z, v, e, self._source_z, self._source_v, self._not_self[idx] & self._source_on[None, :],
             self._strength, self._fall_off, self._contact, cfg.anisotropy,
         )
+        acc += repulsion
         if self._obstacles.count:
             normals, dist = self._obstacles.geometry(z)
             acc += obstacle_repulsion(normals, dist, r, cfg)
         v = v + acc * dt
         v *= np.minimum(1.0, cfg.max_speed / np.maximum(np.abs(v), 1e-12))
-        v = keep_off_robot(z, v, robot_z, self._contact[n] + ROBOT_GAP, dt)
+        kept = keep_off_robot(z, v, robot_z, self._contact[n] + ROBOT_GAP, dt)
+        self.disturbance[idx] = np.abs(from_robot) * dt + np.abs(v - kept)
+        v = kept
         z = z + v * dt
         if self._obstacles.count:
             depth = np.maximum(r - dist - (normals * (v * dt).conj()[:, None]).real, 0.0)

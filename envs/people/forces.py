@@ -109,7 +109,7 @@ def pair_repulsion(
     fall_off: np.ndarray,
     contact: np.ndarray,
     anisotropy: float,
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray]:
     """Anisotropic, anticipating exponential repulsion of walkers from bodies (people and the robot).
 
     For walker i and source j, with ``r = x_i - x_j``, ``d = |r|`` and the relative step
@@ -142,7 +142,8 @@ def pair_repulsion(
         anisotropy: lambda in [0, 1], the weight of sources straight behind.
 
     Returns:
-        (W,) complex acceleration [m/s^2].
+        (W,) complex acceleration [m/s^2] from all sources, and (W,) complex the part of it due to the last
+        source (the crowd puts the robot there: the effort walkers spend keeping clear of the robot).
     """
     r = z[:, None] - sources[None, :]
     y = (source_velocities[None, :] - v[:, None]) * LOOKAHEAD
@@ -161,7 +162,8 @@ def pair_repulsion(
     mag = (strength * np.exp((contact - np.minimum(d, b)) / fall_off)) * weight * mask
     side = np.sign(KEEP_RIGHT_TIE - (r * e_conj).imag)
     bias = SIDESTEP * (mag * np.maximum(cos_phi, 0.0) ** 2 * side).sum(axis=1)
-    return (mag * n).sum(axis=1) - 1j * bias * e
+    last_bias = SIDESTEP * mag[:, -1] * np.maximum(cos_phi[:, -1], 0.0) ** 2 * side[:, -1]
+    return (mag * n).sum(axis=1) - 1j * bias * e, mag[:, -1] * n[:, -1] - 1j * last_bias * e
 
 
 def obstacle_repulsion(

@@ -539,3 +539,26 @@ def test_goal_controller_reaches_the_goal_in_an_empty_hallway():
         assert np.linalg.norm(env.unwrapped._pose[:2] - goal) <= env.unwrapped.scenario.task.goal_radius
     finally:
         env.close()
+
+
+def test_the_disturbance_reward_and_metric_sum_what_the_robot_forced_on_people():
+    """A robot standing in Other's walkers' way: each step's ``disturbance`` reward is the weight times the
+    crowd's forced velocity changes, and the episode metric is their sum."""
+    env = make("usan/Other-v0", {"task": {"max_episode_steps": 120}, "rewards": {"disturbance": -0.1}},
+               observe=["goal", "scan"])
+    try:
+        env.reset(seed=3)
+        inner = env.unwrapped
+        weight, forced = inner.scenario.rewards.disturbance, []
+        assert weight == -0.1
+        for _ in range(120):
+            _, _, terminated, truncated, info = env.step(inner.limits.normalize(0.0, 0.0))
+            forced.append(float(inner.state.people_disturbance.sum()))
+            assert info["rewards"]["disturbance"] == pytest.approx(weight * forced[-1], rel=1e-12, abs=1e-15)
+            if terminated or truncated:
+                break
+        assert truncated
+        assert info["episode_metrics"]["people_disturbance"] == pytest.approx(sum(forced), rel=1e-9)
+        assert sum(forced) > 0.3  # its walkers had to keep clear of the robot standing in their way
+    finally:
+        env.close()

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from usan_gym.envs.layout import Box, GroupSpec, Layout, PersonSpec, QueueSpec
-from usan_gym.envs.people import MODE_LEAVE, Crowd
+from usan_gym.envs.people import MODE_LEAVE, Crowd, pair_repulsion
 from usan_gym.envs.people.crowd import ROBOT_GAP
 from usan_gym.scenario import PeopleConfig, Range, ReactionConfig, ScenarioError, scenario_from_mapping
 
@@ -526,3 +526,75 @@ def test_a_newcomer_waits_while_the_robot_is_at_the_tail_and_stands_behind_a_rob
     run(crowd, 150, robot=tail)  # ... but the robot stepped into the tail meanwhile
     assert list(crowd.queue_members(0)) == [0, 1, 2]
     assert np.linalg.norm(crowd.positions[3] - tail) > 0.5
+
+
+# ---------------------------------------------------------------------------------- disturbance
+
+
+def test_the_robots_part_of_the_repulsion_is_the_force_with_only_the_robot_on():
+    """``pair_repulsion``'s second result equals the total force computed with every source but the last masked."""
+    rng = np.random.default_rng(5)
+    w, q = 4, 6
+    z = rng.normal(size=w) + 1j * rng.normal(size=w)
+    v = rng.normal(size=w) + 1j * rng.normal(size=w)
+    e = np.exp(1j * rng.uniform(-np.pi, np.pi, w))
+    sources = rng.normal(size=q) * 2 + 1j * rng.normal(size=q) * 2
+    source_v = rng.normal(size=q) + 1j * rng.normal(size=q)
+    args = (np.full(q, 2.0), np.full(q, 0.5), np.full(q, 0.5), 0.3)
+    mask = np.ones((w, q), dtype=bool)
+    _, robot_part = pair_repulsion(z, v, e, sources, source_v, mask, *args)
+    only_robot = np.zeros((w, q), dtype=bool)
+    only_robot[:, -1] = True
+    alone, _ = pair_repulsion(z, v, e, sources, source_v, only_robot, *args)
+    assert np.allclose(robot_part, alone, rtol=1e-12, atol=1e-15)
+    assert np.all(np.abs(robot_part) > 0.0)
+
+
+def test_a_walker_kept_off_a_robot_in_its_way_counts_as_disturbed_a_far_robot_does_not():
+    cfg = PeopleConfig()
+    totals = {}
+    for name, robot in (("in_the_way", np.array([10.0, 0.0])), ("far", FAR_ROBOT)):
+        crowd = Crowd(corridor_layout([walker([2.0, 0.0], [18.0, 0.0])]), cfg, np.random.default_rng(0), DT)
+        seen = []
+        run(crowd, 150, robot=robot, each=lambda c, out=seen: out.append(c.disturbance.copy()))
+        totals[name] = np.sum(seen)
+        assert np.all(np.asarray(seen) >= 0.0)
+    assert totals["far"] < 1e-6
+    assert totals["in_the_way"] > 0.3  # it swerved round a robot standing in the corridor
+
+
+def test_a_robot_driving_at_a_walker_disturbs_it_more_than_one_standing_aside():
+    cfg = PeopleConfig()
+    totals = {}
+    for name, start, v in (("driving_at", np.array([12.0, 0.0]), np.array([-0.6, 0.0])),
+                           ("aside", np.array([10.0, 1.2]), STILL)):
+        crowd = Crowd(corridor_layout([walker([2.0, 0.0], [18.0, 0.0])]), cfg, np.random.default_rng(0), DT)
+        robot, total = start.copy(), 0.0
+        for _ in range(100):
+            robot = robot + v * DT
+            crowd.step(robot, v)
+            total += crowd.disturbance.sum()
+        totals[name] = total
+    assert totals["driving_at"] > 2.0 * totals["aside"]
+
+
+def test_a_spectator_stepping_back_and_walking_home_counts_each_change_of_her_velocity():
+    cfg = PeopleConfig(sway_std=0.0, reactions=ReactionConfig(make_room=False))
+    crowd = Crowd(standing_layout(), cfg, np.random.default_rng(0), DT)
+    robot, v = np.array([4.0, 0.5]), np.array([0.0, 0.3])
+    velocities, disturbance = [np.zeros(2)], []
+    for _ in range(60):
+        robot = robot + v * DT
+        crowd.step(robot, v)
+        velocities.append(crowd.velocities[0].copy())
+        disturbance.append(crowd.disturbance[0])
+        if np.linalg.norm(crowd.positions[0] - robot) - cfg.radius - 0.26 < 0.05:
+            break
+    for _ in range(40):
+        crowd.step(FAR_ROBOT, STILL)
+        velocities.append(crowd.velocities[0].copy())
+        disturbance.append(crowd.disturbance[0])
+    expected = np.linalg.norm(np.diff(np.asarray(velocities), axis=0), axis=1)
+    assert np.allclose(disturbance, expected)
+    speed = cfg.reactions.step_aside_speed
+    assert np.sum(disturbance) >= 3.9 * speed  # started and stopped stepping back, then walking home
