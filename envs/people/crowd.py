@@ -196,6 +196,7 @@ class Crowd:
         self._newcomer_queue = np.array([-1 if p.queue is None else int(p.queue) for p in people],
                                         dtype=np.int64).reshape(self._n)
         self._arriving = np.zeros(self._n, dtype=bool)
+        self._newcomers = bool(np.isfinite(self._arrives_at).any())
         self.active[np.isfinite(self._arrives_at)] = False
 
     def _assign_slots(self, q: QueueState) -> None:
@@ -298,6 +299,8 @@ class Crowd:
         Each arriving newcomer's waypoint follows the tail as the queue advances. One waits (stays out of
         the scene) while the robot is within :data:`NEWCOMER_BLOCK` of the tail.
         """
+        if not self._newcomers:  # most layouts have none: skip the per-step scans
+            return
         due = np.flatnonzero(~self.active & (self._arrives_at <= self.time))
         for i in due:  # rare events (a few newcomers per episode)
             q = int(self._newcomer_queue[i])
@@ -311,6 +314,8 @@ class Crowd:
 
     def _finish_arrivals(self, robot_xy: np.ndarray) -> None:
         """A newcomer at the tail joins the queue, or stands behind a robot that holds the tail."""
+        if not self._newcomers:
+            return
         for i in np.flatnonzero(self._arriving & self.active):
             q = self._queues[int(self._newcomer_queue[i])]
             tail = self.queue_tail_goal(int(self._newcomer_queue[i]))

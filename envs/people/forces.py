@@ -161,9 +161,11 @@ def pair_repulsion(
     weight = (0.5 * (1.0 + anisotropy)) + (0.5 * (1.0 - anisotropy)) * cos_phi
     mag = (strength * np.exp((contact - np.minimum(d, b)) / fall_off)) * weight * mask
     side = np.sign(KEEP_RIGHT_TIE - (r * e_conj).imag)
-    bias = SIDESTEP * (mag * np.maximum(cos_phi, 0.0) ** 2 * side).sum(axis=1)
-    last_bias = SIDESTEP * mag[:, -1] * np.maximum(cos_phi[:, -1], 0.0) ** 2 * side[:, -1]
-    return (mag * n).sum(axis=1) - 1j * bias * e, mag[:, -1] * n[:, -1] - 1j * last_bias * e
+    radial_part = mag * n
+    sidestep_part = mag * np.maximum(cos_phi, 0.0) ** 2 * side
+    bias = SIDESTEP * sidestep_part.sum(axis=1)
+    total = radial_part.sum(axis=1) - 1j * bias * e
+    return total, radial_part[:, -1] - 1j * (SIDESTEP * sidestep_part[:, -1]) * e
 
 
 def obstacle_repulsion(
