@@ -69,6 +69,16 @@ def test_report_pairs_the_reference_with_each_agent_on_shared_seeds() -> None:
     assert paired["success"]["mean_difference"] == pytest.approx(0.5)
 
 
+def test_an_agents_intervals_do_not_depend_on_the_other_agents_in_the_report() -> None:
+    usan = [_record("usan", s, "success", 0.5 * s) for s in range(12)]
+    dwa = [_record("dwa", s, "success", 1.0 + (s % 5)) for s in range(12)]
+    config = {"reference": "usan", "seed": 0, "episodes": 12}
+    both = build_report(usan + dwa, config)["envs"][ENV]["agents"]["dwa"]["metrics"]["personal_space_time"]
+    alone = build_report(dwa, config)["envs"][ENV]["agents"]["dwa"]["metrics"]["personal_space_time"]
+    assert both == alone
+    assert both["low"] < both["mean"] < both["high"]
+
+
 @pytest.mark.slow
 def test_study_runs_resumes_and_reports(tmp_path: Path) -> None:
     out = tmp_path / "study"

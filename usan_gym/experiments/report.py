@@ -15,6 +15,7 @@ import csv
 import json
 import math
 import os
+import zlib
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -76,7 +77,7 @@ CLAIM_ALPHA = 0.05
 #: The agent the paired comparisons are made against.
 REFERENCE_AGENT = "usan"
 
-#: Seed of the bootstrap's generator (the report is a pure function of the episodes).
+#: Seed of the bootstrap's generators (the report is a pure function of the episodes; see :func:`_cell_rng`).
 BOOTSTRAP_SEED = 0
 
 CSV_FIXED = ("env", "agent", "seed", "outcome", "steps", "total_reward")
@@ -227,7 +228,16 @@ def _outcome_counts(group: Sequence[EpisodeRecord]) -> dict[str, int]:
             "timeout": sum(r.outcome == "timeout" for r in group)}
 
 
-def _row(group: Sequence[EpisodeRecord], rng: np.random.Generator) -> dict[str, Any]:
+def _cell_rng(env_id: str, agent: str, metric: str) -> np.random.Generator:
+    """The bootstrap generator of one (env, agent, metric) cell, seeded by :data:`BOOTSTRAP_SEED` and its names.
+
+    A cell's interval then depends on its own episodes only, not on which other agents, envs or metrics
+    the report holds (one shared stream moved every later interval when an agent was added).
+    """
+    return np.random.default_rng([BOOTSTRAP_SEED, zlib.crc32(f"{env_id}|{agent}|{metric}".encode())])
+
+
+def _row(group: Sequence[EpisodeRecord]) -> dict[str, Any]:
     """Rates with Wilson intervals and metric means with bootstrap intervals for one (env, agent)."""
     n = len(group)
     counts = _outcome_counts(group)
@@ -236,6 +246,7 @@ def _row(group: Sequence[EpisodeRecord], rng: np.random.Generator) -> dict[str, 
     for name in sorted({k for r in group for k in r.metrics}):
         values = [r.metrics[name] for r in group if name in r.metrics and math.isfinite(r.metrics[name])]
         if values:
+            rng = _cell_rng(group[0].env_id, group[0].agent, name)
             metrics[name] = {**_interval_json(bootstrap_mean_interval(values, rng)), "n": len(values)}
     return {"episodes": n, "rates": rates, "metrics": metrics}
 
@@ -260,13 +271,12 @@ def _paired(reference: Sequence[EpisodeRecord], other: Sequence[EpisodeRecord]) 
 
 def build_report(records: Sequence[EpisodeRecord], config: dict[str, Any]) -> dict[str, Any]:
     """``report.json``: per env and agent the intervals, and the paired comparisons with the reference agent."""
-    rng = np.random.default_rng(BOOTSTRAP_SEED)
     envs: dict[str, Any] = {}
     for env_id in dict.fromkeys(r.env_id for r in records):
         in_env = [r for r in records if r.env_id == env_id]
         agents = list(dict.fromkeys(r.agent for r in in_env))
         groups = {a: sorted((r for r in in_env if r.agent == a), key=lambda r: r.seed) for a in agents}
-        entry: dict[str, Any] = {"agents": {a: _row(g, rng) for a, g in groups.items()}}
+        entry: dict[str, Any] = {"agents": {a: _row(g) for a, g in groups.items()}}
         reference = config.get("reference", REFERENCE_AGENT)
         if reference in groups:
             entry["paired"] = {a: _paired(groups[reference], g) for a, g in groups.items() if a != reference}
