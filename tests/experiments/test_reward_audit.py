@@ -30,13 +30,16 @@ def test_order_rule(row: dict, ok: bool) -> None:
 
 
 def test_rows_and_table_from_records() -> None:
-    records = [EpisodeRecord("usan/Hallway-v0", agent, 0, 10, ret, outcome, {})
-               for agent, ret, outcome in (("stand_still", -6.0, "timeout"), ("goal_seeker", 15.0, "success"),
-                                           ("usan", 16.0, "success"))]
+    records = [EpisodeRecord("usan/Hallway-v0", agent, 0, 10, ret, outcome, {"people_disturbance": forced})
+               for agent, ret, outcome, forced in (("stand_still", -6.0, "timeout", 0.5),
+                                                   ("goal_seeker", 15.0, "success", 4.25),
+                                                   ("usan", 16.0, "success", 3.0))]
     rows = audit_rows(records)
     assert rows[0]["order_ok"] and rows[0]["usan"]["success_rate"] == 1.0
-    assert "| Hallway-v0 | -6.00 (0.00, 0.00) | 15.00 (1.00, 0.00) | 16.00 (1.00, 0.00) | yes |" in \
-        markdown_table({"rows": rows})
+    assert rows[0]["goal_seeker"]["disturbance_mean"] == 4.25
+    table = markdown_table({"rows": rows})
+    assert "| Hallway-v0 | -6.00 (0.00, 0.00) | 15.00 (1.00, 0.00) | 16.00 (1.00, 0.00) | yes |" in table
+    assert "| Hallway-v0 | 0.50 | 4.25 | 3.00 |" in table
 
 
 def test_waiting_out_an_episode_costs_less_than_a_collision_in_every_shipped_scenario() -> None:

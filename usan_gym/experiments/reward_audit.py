@@ -48,10 +48,12 @@ def audit_rows(records: Sequence[EpisodeRecord]) -> list[dict[str, Any]]:
         for agent in AUDIT_AGENTS:
             group = [r for r in records if r.env_id == env_id and r.agent == agent]
             returns = np.array([r.total_reward for r in group], dtype=np.float64)
+            forced = [r.metrics["people_disturbance"] for r in group if "people_disturbance" in r.metrics]
             row[agent] = {"episodes": len(group), "return_mean": float(returns.mean()),
                           "return_std": float(returns.std()),
                           "success_rate": float(np.mean([r.outcome == "success" for r in group])),
-                          "collision_rate": float(np.mean([r.outcome.startswith("collision") for r in group]))}
+                          "collision_rate": float(np.mean([r.outcome.startswith("collision") for r in group])),
+                          "disturbance_mean": float(np.mean(forced)) if forced else None}
         row["order_ok"] = order_ok(row)
         rows.append(row)
     return rows
@@ -73,13 +75,23 @@ def reward_audit(env_ids: Sequence[str], episodes: int, seed: int, workers: int 
 
 
 def markdown_table(audit: dict[str, Any]) -> str:
-    """The audit as a Markdown table: mean return (success rate) of each agent per env."""
+    """The audit as Markdown: mean return (success rate, collision rate) of each agent per env.
+
+    A second table gives each agent's mean ``people_disturbance`` [m/s] (what the walkers and standing
+    people spent making way; the weights charge it only through ``rewards.disturbance``).
+    """
     head = "| env | " + " | ".join(f"{a} return (success, collision)" for a in AUDIT_AGENTS) + " | order ok |"
     lines = [head, "|" + "---|" * (len(AUDIT_AGENTS) + 2)]
     for row in audit["rows"]:
         cells = " | ".join(f"{row[a]['return_mean']:.2f} ({row[a]['success_rate']:.2f}, {row[a]['collision_rate']:.2f})"
                            for a in AUDIT_AGENTS)
         lines.append(f"| {row['env'].split('/')[1]} | {cells} | {'yes' if row['order_ok'] else 'NO'} |")
+    lines += ["", "| env | " + " | ".join(f"{a} people_disturbance [m/s]" for a in AUDIT_AGENTS) + " |",
+              "|" + "---|" * (len(AUDIT_AGENTS) + 1)]
+    for row in audit["rows"]:
+        cells = " | ".join("-" if row[a].get("disturbance_mean") is None else f"{row[a]['disturbance_mean']:.2f}"
+                           for a in AUDIT_AGENTS)
+        lines.append(f"| {row['env'].split('/')[1]} | {cells} |")
     return "\n".join(lines)
 
 
