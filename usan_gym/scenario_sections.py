@@ -503,10 +503,12 @@ class RewardConfig(ScenarioModel):
     """Per m/s of velocity change the robot forces on people (zero or negative; the ``people_disturbance``
     metric: walkers keeping clear of the robot, standing people stepping back or making room). Off by
     default: it was added to test whether the blind straight drive out-earns USAN in Other because the
-    walkers make way for it, and on development seeds 0-23 it does not (the straight drive forces
-    6.20 m/s per episode on the walkers, USAN 6.30, USAN with the true context 6.62), so no weight of
-    it changes the audit's order there. A policy trained to push through people who yield can be
-    charged for it here (for example -0.1: a forced 1 m/s costs half a second of ``time``)."""
+    walkers make way for it, and on development seeds 0-23 they do not spend more on it (the straight
+    drive forces 6.20 m/s per episode on them, USAN 6.30, USAN with the true context 6.62), so no
+    non-positive weight restores the audit's order there. A policy trained to push through people who
+    yield can be charged for it here (for example -0.1: a forced 1 m/s costs half a second of ``time``).
+    A robot that stands still also accrues it where walkers pass, so with a weight set, waiting out an
+    episode costs more than ``time`` alone (the class docstring's bound counts ``time`` only)."""
     time: float = -0.2
     """Per second (negative; see the class docstring for how it is bounded)."""
     waypoint: float = 2.0

@@ -56,8 +56,9 @@ class EpisodeMetrics:
     - ``stalled_time`` [s]: time with |v| < stop_speed.
     - ``people_disturbance`` [m/s]: sum over steps and people of ``state.people_disturbance``, the
       velocity changes the robot forced on people (walkers keeping clear of it, standing people stepping
-      back or making room; ``Crowd.disturbance``). The distance metrics charge the robot for being near
-      people; this one charges it for the people who had to get out of its way.
+      back or making room; not queue members waiting for it: ``Crowd.disturbance``); absent without
+      people. The distance metrics charge the robot for being near people; this one charges it for the
+      people who had to get out of its way.
     """
 
     def __init__(

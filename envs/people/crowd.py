@@ -92,9 +92,11 @@ class Crowd:
         disturbance: (P,) magnitude of the velocity change the robot forced on each person in the last
             step [m/s]: for walkers the robot's social force times dt plus the velocity towards the robot
             that :func:`keep_off_robot` removed, for reacting standing people the change of their reaction
-            velocity (:meth:`_count_reactions`); zero for everyone else. What people spend avoiding the
-            robot, which the robot's own distance to them does not show (a walker who steps aside keeps
-            the robot's personal-space time low).
+            velocity (:meth:`_count_reactions`); zero for everyone else (queue members who wait for the
+            robot and newcomers held back by it are not counted). What people spend avoiding the robot,
+            which the robot's own distance to them does not show (a walker who steps aside keeps the
+            robot's personal-space time low). A walker who leaves the scene in a step keeps that step's
+            value although it is no longer active.
         time: Time since construction [s].
     """
 
@@ -196,7 +198,7 @@ class Crowd:
         self._newcomer_queue = np.array([-1 if p.queue is None else int(p.queue) for p in people],
                                         dtype=np.int64).reshape(self._n)
         self._arriving = np.zeros(self._n, dtype=bool)
-        self._newcomers = bool(np.isfinite(self._arrives_at).any())
+        self._has_newcomers = bool(np.isfinite(self._arrives_at).any())
         self.active[np.isfinite(self._arrives_at)] = False
 
     def _assign_slots(self, q: QueueState) -> None:
@@ -299,7 +301,7 @@ class Crowd:
         Each arriving newcomer's waypoint follows the tail as the queue advances. One waits (stays out of
         the scene) while the robot is within :data:`NEWCOMER_BLOCK` of the tail.
         """
-        if not self._newcomers:  # most layouts have none: skip the per-step scans
+        if not self._has_newcomers:  # most layouts have none: skip the per-step scans
             return
         due = np.flatnonzero(~self.active & (self._arrives_at <= self.time))
         for i in due:  # rare events (a few newcomers per episode)
@@ -314,7 +316,7 @@ class Crowd:
 
     def _finish_arrivals(self, robot_xy: np.ndarray) -> None:
         """A newcomer at the tail joins the queue, or stands behind a robot that holds the tail."""
-        if not self._newcomers:
+        if not self._has_newcomers:
             return
         for i in np.flatnonzero(self._arriving & self.active):
             q = self._queues[int(self._newcomer_queue[i])]

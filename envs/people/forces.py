@@ -142,8 +142,9 @@ def pair_repulsion(
         anisotropy: lambda in [0, 1], the weight of sources straight behind.
 
     Returns:
-        (W,) complex acceleration [m/s^2] from all sources, and (W,) complex the part of it due to the last
-        source (the crowd puts the robot there: the effort walkers spend keeping clear of the robot).
+        A tuple (total, from_last): (W,) complex acceleration [m/s^2] from all sources, and (W,) complex the
+        part of it due to the last source (the crowd puts the robot there: what walkers spend keeping clear
+        of the robot).
     """
     r = z[:, None] - sources[None, :]
     y = (source_velocities[None, :] - v[:, None]) * LOOKAHEAD

@@ -532,6 +532,7 @@ def test_goal_controller_reaches_the_goal_in_an_empty_hallway():
         assert info["episode_metrics"]["success"] == 1.0
         assert all(isinstance(v, float) and math.isfinite(v) for v in info["episode_metrics"].values())
         assert "min_person_distance" not in info["episode_metrics"]  # nobody there: absent, not inf
+        assert "people_disturbance" not in info["episode_metrics"]
         assert info["episode_metrics"]["time_to_goal"] == pytest.approx(steps * 0.1)
         assert info["episode_metrics"]["spl"] > 0.95  # a nearly straight drive: path close to L_ref
         assert info["rewards"]["success"] > 0

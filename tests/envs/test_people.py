@@ -598,3 +598,19 @@ def test_a_spectator_stepping_back_and_walking_home_counts_each_change_of_her_ve
     assert np.allclose(disturbance, expected)
     speed = cfg.reactions.step_aside_speed
     assert np.sum(disturbance) >= 3.9 * speed  # started and stopped stepping back, then walking home
+
+
+def test_a_group_making_room_counts_its_members_starting_and_stopping():
+    cfg = PeopleConfig(sway_std=0.0, reactions=ReactionConfig(step_aside=False))
+    layout = standing_layout()
+    crowd = Crowd(layout, cfg, np.random.default_rng(0), DT)
+    slot = layout.groups[0].social_goal[:2].copy()
+    totals = np.zeros(len(layout.people))
+    for _ in range(40):
+        crowd.step(slot + np.array([2.0, 0.0]), STILL)
+        totals += crowd.disturbance
+    moved = totals[[1, 2]]
+    assert np.all(moved > 0.0)  # both members stepped out to widen the circle ...
+    assert np.all(totals[[0, 3, 4]] == 0.0)  # ... nobody else moved
+    # the member that moves most walks at make_room_speed, then slows for the last bit and stops: 2 x speed
+    assert moved.max() == pytest.approx(2.0 * cfg.reactions.make_room_speed)
