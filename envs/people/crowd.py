@@ -125,7 +125,6 @@ class Crowd:
         self.active = np.ones(n, dtype=bool)
         self.disturbance = np.zeros(n)
         self._reaction_velocity = np.zeros((n, 2))
-        self._reacted = False
         self._mode = np.full(n, MODE_STAND, dtype=np.int64)
         speeds = [p.speed if p.speed > 0 else config.walker_speed.mid for p in people]
         self._speed = np.array(speeds, dtype=np.float64).reshape(n)
@@ -262,13 +261,13 @@ class Crowd:
         Standing people move only because of the robot, so the whole change of their reaction velocity is
         forced: a spectator stepping back at 0.3 m/s and stopping again counts 0.6 m/s.
         """
-        if len(reacting) == 0 and not self._reacted:  # the usual step: nobody reacts, nobody stops reacting
+        if len(reacting) == 0 and not self._reaction_velocity.any():  # the usual step: nobody reacts or stops
             return
         now = np.zeros((self._n, 2))
         now[reacting] = reaction_velocity
         change = now - self._reaction_velocity
         self.disturbance += np.hypot(change[:, 0], change[:, 1])
-        self._reaction_velocity, self._reacted = now, len(reacting) > 0
+        self._reaction_velocity = now
 
     # ------------------------------------------------------------------------------------ queues
 
