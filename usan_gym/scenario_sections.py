@@ -469,8 +469,9 @@ class RewardConfig(ScenarioModel):
 
     The weights are audited (``usan-gym reward-audit``, :mod:`usan_gym.experiments.reward_audit`, the
     README's reward table) so that the return ranks behaviours in the right order in every env:
-    a social success (USAN) above driving straight at the goal and above standing still, and the
-    straight drive above standing still where it reaches the goal. Two rules keep that order:
+    a social success (USAN) above driving straight at the goal (unless the straight drive is no worse
+    in any term, when no weighting with these signs could rank USAN first) and above standing still,
+    and the straight drive above standing still where it reaches the goal. Two rules keep that order:
     standing still must cost something (``time`` x the time limit is a clear loss: with
     -0.05 /s a 30 s wait cost only 1.5, less than one metre of progress, and waiting was the safe
     optimum of early RL policies), and waiting out the whole episode must cost less than a collision

@@ -40,6 +40,8 @@ class EpisodeRecord:
         final_view: The scene at the end without the robot and its path, with its extent, when asked
             for (the trajectory figures draw the paths over it).
         wall_s: Wall-clock seconds of the episode.
+        reward_terms: Each reward term summed over the episode (``info["rewards"]``; the terms add up to
+            ``total_reward`` up to rounding).
     """
 
     env_id: str
@@ -55,13 +57,14 @@ class EpisodeRecord:
     path: np.ndarray | None = None
     final_view: TopDownPicture | None = None
     wall_s: float = 0.0
+    reward_terms: dict[str, float] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         """The record without frames, JSON-ready."""
         return {
             "env": self.env_id, "agent": self.agent, "seed": self.seed, "steps": self.steps,
-            "total_reward": self.total_reward, "outcome": self.outcome, "metrics": self.metrics,
-            "contexts_visited": list(dict.fromkeys(self.contexts)),
+            "total_reward": self.total_reward, "reward_terms": self.reward_terms, "outcome": self.outcome,
+            "metrics": self.metrics, "contexts_visited": list(dict.fromkeys(self.contexts)),
         }
 
 
@@ -180,6 +183,7 @@ def run_episode(env: gym.Env, agent: Agent, env_id: str, agent_name: str, seed: 
     contexts, frames, trace = [info["context"]], [], []
     path = [base.state.robot_pose[:2].copy()]
     state, start, total, steps = None, True, 0.0, 0
+    terms: dict[str, float] = {}
     recorder = FrameRecorder(env, f"{agent_name} on {env_id}, seed {seed}", planner_horizon(agent)) \
         if record_frames else None
     while True:
@@ -194,6 +198,8 @@ def run_episode(env: gym.Env, agent: Agent, env_id: str, agent_name: str, seed: 
         start = False
         obs, reward, terminated, truncated, info = env.step(action)
         total += float(reward)
+        for term, value in info["rewards"].items():
+            terms[term] = terms.get(term, 0.0) + float(value)
         steps += 1
         contexts.append(info["context"])
         path.append(base.state.robot_pose[:2].copy())
@@ -203,7 +209,7 @@ def run_episode(env: gym.Env, agent: Agent, env_id: str, agent_name: str, seed: 
         frames.append(recorder.frame(obs, info))
     view = base.scene_picture() if final_view else None
     return EpisodeRecord(env_id, agent_name, seed, steps, total, info["outcome"], info["episode_metrics"], contexts,
-                         frames, trace, np.asarray(path), view, time.perf_counter() - started)
+                         frames, trace, np.asarray(path), view, time.perf_counter() - started, terms)
 
 
 def write_run(records: list[EpisodeRecord], out: Path, fps: float, video_format: str = "gif") -> list[Path]:
