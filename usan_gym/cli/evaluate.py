@@ -41,7 +41,8 @@ def cmd_reward_audit(args: argparse.Namespace) -> int:
         print(json.dumps(audit, indent=2))
         return 0
     print(markdown_table(audit))
-    print("the ranking (usan above both; stand_still below a goal_seeker that arrives) "
+    print("the ranking (usan above both, unless the goal_seeker is no worse in any reward term; "
+          "stand_still below a goal_seeker that arrives) "
           + ("holds in every env" if audit["order_ok"] else "FAILS in the rows marked NO"))
     for path in files:
         print(f"wrote {path}")
