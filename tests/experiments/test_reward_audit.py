@@ -47,6 +47,7 @@ def test_a_straight_drive_above_usan_passes_only_when_no_worse_in_any_term() -> 
     ({"progress": 7.0}, {"progress": 7.0 + 2 * TERM_TOLERANCE}, False),
     ({"time": -2.0}, {"time": -2.0, "queue_cut": 3.0}, False),  # a term missing on one side counts as 0
     ({}, {"time": -2.0}, False),                                # nothing to compare
+    ({"time": float("nan")}, {"time": -2.0}, False),            # a NaN mean never dominates
 ])
 def test_dominance(better: dict, worse: dict, expected: bool) -> None:
     assert dominates(better, worse) is expected
@@ -78,6 +79,12 @@ def test_rows_and_table_from_records() -> None:
             "| yes (straight drive no worse in any term) |") in table
     assert "| Hallway-v0 | 0.50 | 4.25 | 3.00 |" in table
     assert "| Other-v0 | intimate_space 0.00 / -0.40, success 10.00 / 10.00, time -2.00 / -3.00 |" in table
+
+
+def test_the_table_names_dominance_only_where_the_straight_drive_earns_more() -> None:
+    row = {"env": "usan/Other-v0", **_row(-6.0, 12.0, 13.0, False), "dominated": True}
+    row["order_ok"] = order_ok(row)
+    assert "| 13.00 (1.00, 0.00) | yes |" in markdown_table({"rows": [row]})
 
 
 def test_an_episode_record_sums_each_reward_term() -> None:

@@ -8,19 +8,22 @@ returns under the scenario's reward weights (``rewards`` in the scenario YAML):
 * ``usan`` (reaches the goal and keeps the social rules).
 
 The ranking is sound (``order_ok``) when, in every env, ``usan`` returns more than standing still,
-standing still returns less than the straight drive where the straight drive reaches the goal (moving
-to the goal pays more than waiting out the clock: standing still is not the safe optimum), and ``usan``
+standing still returns less than the straight drive where the straight drive reaches the goal (moving to
+the goal pays more than waiting out the clock: standing still is not the safe optimum), and ``usan``
 returns more than the straight drive unless the straight drive *dominates* it: at least as good in every
 reward term (each episode's sum of one ``info["rewards"]`` term, averaged over the seeds; within
-:data:`TERM_TOLERANCE`). Where one behaviour is no worse in any term, every choice of weights with the
-shipped signs ranks it at least as high (the mean return is a positive combination of the term means),
-so no weighting can put the other first and the row says something about the agent, not about the
-weights: that is ``dominated`` in the row. Weights decide the order only where the behaviours trade
-terms (a detour's time against an activity zone's), and there USAN must come first. Where the straight
-drive hits people in most episodes, the two failures are not ranked against each other by the audit;
-that waiting out an episode costs less than a collision (no incentive to crash) is a rule on the weights
-themselves (tested). The README's reward table is :func:`markdown_table` of this audit; the weights and
-the two rules that keep this order are documented in ``usan_gym.scenario_sections.RewardConfig``.
+:data:`TERM_TOLERANCE`). Where one behaviour is no worse in any term, every rescaling of the shipped
+weights by non-negative factors ranks it at least as high (the mean return is a non-negative combination
+of the term means; the tolerance makes this hold up to ``tolerance`` per term), so no such weighting can
+put the other first and the row says something about the agent, not about the weights: that is
+``dominated`` in the row. A term whose shipped weight is 0 (``disturbance``) is 0 on both sides, so the
+test does not speak for a weighting that switches it on; the audit's second table shows that measure.
+Weights decide the order only where the behaviours trade terms (a detour's time against an activity
+zone's), and there USAN must come first. Where the straight drive hits people in most episodes, the two
+failures are not ranked against each other by the audit; that waiting out an episode costs less than a
+collision (no incentive to crash) is a rule on the weights themselves (tested). The README's reward
+table is :func:`markdown_table` of this audit; the weights and the two rules that keep this order are
+documented in ``usan_gym.scenario_sections.RewardConfig``.
 """
 
 from __future__ import annotations
@@ -39,8 +42,9 @@ from usan_gym.experiments.runner import EpisodeRecord
 AUDIT_AGENTS: tuple[str, ...] = ("stand_still", "goal_seeker", "usan")
 
 #: How much worse in one term's mean a behaviour may be and still dominate [return units]. Two drives
-#: that both arrive differ in ``progress`` only by where inside the goal radius they stop (about 0.01).
-TERM_TOLERANCE = 0.05
+#: that both arrive differ in ``progress`` only by where inside the goal radius they stop (0.007 in
+#: Other's audit). A larger real gap fails the test, the safe side: the row is then ranked by its returns.
+TERM_TOLERANCE: float = 0.05
 
 
 def dominates(better: dict[str, float], worse: dict[str, float], tolerance: float = TERM_TOLERANCE) -> bool:
@@ -52,7 +56,8 @@ def dominates(better: dict[str, float], worse: dict[str, float], tolerance: floa
         tolerance: Allowed shortfall per term (return units).
 
     Returns:
-        False when either side has no terms (nothing to compare).
+        True when ``better[t] >= worse[t] - tolerance`` for every term t of either side (NaN compares
+        False); False when either side has no terms (nothing to compare).
     """
     if not better or not worse:
         return False
