@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from usan_gym.datasets.drive_frames import DRIVE_ENVS, MAX_EPISODES, drive_seed
@@ -41,3 +43,28 @@ def test_the_generators_refuse_indices_outside_their_range() -> None:
         drive_seed(0, "dwa", DRIVE_ENVS[0], MAX_EPISODES)
     with pytest.raises(ValueError):
         formation_seed(FORMATION_MAX_SEED + 1)
+
+
+def _manifest_folders(record: dict) -> list[dict]:
+    """Every data folder a shipped CNN record names: its own run's and those of the runs it was fine-tuned from."""
+    runs = [record["meta"]["data"], *(step["data"] for step in record.get("init_chain", []))]
+    return [folder for data in runs for part in ("train", "val") for folder in data[part]]
+
+
+def test_the_shipped_cnn_saw_only_data_worlds() -> None:
+    import json
+
+    import usan_gym.agents.models as models
+    from usan_gym.agents.context_cnn import load_checkpoint
+
+    models_dir = Path(models.__file__).parent
+    record = json.loads((models_dir / "context_cnn.json").read_text())
+    folders = _manifest_folders(record)
+    assert len(folders) >= 4
+    for folder in folders:
+        lo, hi = folder["seeds"]["min"], folder["seeds"]["max"]
+        assert lo in DATA and hi in DATA, folder["folder"]
+        assert hi < EVALUATION.start or lo >= EVALUATION.stop, folder["folder"]
+    # The record describes the weights that ship: the checkpoint carries the same manifest.
+    _, meta = load_checkpoint(models_dir / record["checkpoint"])
+    assert meta["data"] == record["meta"]["data"]

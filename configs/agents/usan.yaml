@@ -44,14 +44,16 @@ context_filter:
   dwell_time: 14.0           # [s] expected time in one region: switch probability per frame = 0.2 s / 14 s
                              # (measured: 13.9 s, the MultiContext tours of drive frames seed 1)
   floor: 0.01                # smallest P(CNN label | context): no single frame rules a context out
-  evidence_weight: 0.1       # each frame counts 0.1 of an independent look (tempered likelihood): the smallest
-                             # weight whose slowest switch (a real change read right) takes <= 25 frames (5 s,
-                             # < dwell_time / 2): 22 frames; chosen on drive frames seed 1 (data seeds), not on measurement seeds
+  evidence_weight: 0.1       # each frame counts 0.1 of an independent look (tempered likelihood): of 0.05-1.0, the
+                             # weight with the best filtered accuracy on drive frames seed 1 (data seeds, not the
+                             # measurement seeds) whose tours change label at most 1.5x as often as the truth
+                             # (all frames 0.904, tours 0.853, 4.0 changes a minute against 3.3); its slowest
+                             # switch (a real change read right) takes 21 frames (4.2 s, < dwell_time / 2)
   # P(CNN label | true context) on drive frames: rows true, columns the CNN's label, both in the order
   # art_gallery, hallway, other, vending_machine (counts; rows are normalized). Measured for the shipped CNN:
   # usan-gym eval-context --data DRIVE_VAL --json, DRIVE_VAL = usan-gym dataset drive-frames --goal-seeker 3
-  # --dwa 3 --usan 1 --seed 1 --frame-every 2 --max-steps 900 (drive frames version 2: 2919 frames, data seeds).
-  confusion: [[466, 161, 24, 48], [20, 811, 2, 30], [28, 104, 260, 87], [9, 143, 118, 608]]
+  # --dwa 3 --usan 1 --seed 1 --frame-every 2 --max-steps 900 (the current scenes: 3266 frames, data seeds).
+  confusion: [[703, 71, 54, 45], [14, 853, 4, 36], [11, 57, 511, 103], [12, 79, 158, 555]]
 zones:                       # activity zones (perception)
   attending_distance: 3.2    # [m] a person within this of a tracked artwork / vending machine attends to it
   object_half_width: 0.7     # [m] half width of the zone's trapezoid at the object
