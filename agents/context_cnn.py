@@ -308,8 +308,8 @@ class ContextClassifier:
     """Per-frame visual context for the agent: the CNN, then the context filter.
 
     Each call of :meth:`predict` runs the CNN on one frame and advances the
-    :class:`~usan_gym.agents.context_filter.ContextFilter` with its arg-max label; the reported context
-    is the belief's arg-max and the probabilities are the belief. Without a filter the CNN's own
+    :class:`~usan_gym.agents.context_filter.ContextFilter` with its arg-max label and top probability;
+    the reported context is the belief's arg-max and the probabilities are the belief. Without a filter the CNN's own
     probabilities are reported (one frame, no memory).
 
     Args:
@@ -350,7 +350,7 @@ class ContextClassifier:
         """Context and probabilities (C,): the filter's belief after this frame (the CNN's without a filter)."""
         probs = self.probabilities(image)
         if self.context_filter is not None:
-            probs = self.context_filter.update(int(np.argmax(probs)))
+            probs = self.context_filter.update(int(np.argmax(probs)), float(np.max(probs)))
         return self.classes[int(np.argmax(probs))], probs
 
 

@@ -16,6 +16,12 @@ One mechanism replaces the CNN's rolling mean, the label hold and the selector's
   and C is measured per frame; w = 1 / (frames per independent look) is the standard correction for
   correlated evidence (a tempered likelihood), w = 1 the plain filter.
 
+**Confidence bins** (optional, ``confidence_edges``): the observation can also carry how sure the CNN
+was, z = (label, bin of its top softmax probability), with the likelihood measured per label and bin
+on the same drive frames: L (K, K x B), column label x B + bin. A frame the CNN reads at 0.99 and one it
+reads at 0.5 then weigh what they are measured to be worth, not the same; with no edges (B = 1) the
+observation is the label alone.
+
 The label is arg-max b and its confidence max b. Because the transition puts at least h / (K - 1) on
 every context before each update, a real change is followed within a bounded number of frames
 (:meth:`ContextFilter.switch_frames`); because C says how often a room's frames read as another class
@@ -35,27 +41,68 @@ import numpy as np
 DEFAULT_FLOOR = 0.01
 
 
-def observation_model(confusion: Sequence[Sequence[float]] | np.ndarray, floor: float = DEFAULT_FLOOR) -> np.ndarray:
-    """The likelihood table L (K, K), L[i, z] = P(CNN label z | context i), from a confusion matrix.
-
-    Rows of ``confusion`` (counts or rates; rows true context, columns CNN label) are normalized to sum
-    to 1, then floored at ``floor``.
+def check_confidence_edges(edges: Sequence[float]) -> tuple[float, ...]:
+    """The confidence bin edges as a tuple: strictly increasing, each in (0, 1) (empty: no bins).
 
     Raises:
-        ValueError: For a non-square or non-finite matrix, a negative entry, an empty row or a floor
-            outside (0, 1 / K).
+        ValueError: For an edge outside (0, 1), a non-finite one or edges out of order.
+    """
+    e = tuple(float(v) for v in edges)
+    if not all(np.isfinite(v) and 0.0 < v < 1.0 for v in e):
+        raise ValueError(f"confidence edges must lie in (0, 1), got {list(e)}")
+    if any(b <= a for a, b in zip(e, e[1:], strict=False)):
+        raise ValueError(f"confidence edges must be strictly increasing, got {list(e)}")
+    return e
+
+
+def observation_index(labels: np.ndarray, confidences: np.ndarray, edges: Sequence[float] = ()) -> np.ndarray:
+    """Observation indices label x B + bin (N,) of CNN labels (N,) and top probabilities (N,), B = len(edges) + 1.
+
+    The bin of a confidence c is the number of edges <= c, so bin B - 1 holds the surest frames.
+    """
+    bins = np.searchsorted(np.asarray(edges, dtype=np.float64), np.asarray(confidences, dtype=np.float64),
+                           side="right")
+    return np.asarray(labels, dtype=np.int64) * (len(edges) + 1) + bins
+
+
+def confidence_confusion(truth: np.ndarray, probabilities: np.ndarray, edges: Sequence[float] = ()) -> np.ndarray:
+    """Counts (K, K x B) of (true context, CNN label and confidence bin) over frames, the filter's measurement.
+
+    Args:
+        truth: True context indices (N,).
+        probabilities: The CNN's softmax outputs (N, K).
+        edges: Confidence bin edges (:func:`check_confidence_edges`).
+    """
+    p = np.asarray(probabilities, dtype=np.float64)
+    k, edges = p.shape[1], check_confidence_edges(edges)
+    counts = np.zeros((k, k * (len(edges) + 1)))
+    np.add.at(counts, (np.asarray(truth, dtype=np.int64), observation_index(p.argmax(axis=1), p.max(axis=1), edges)), 1)
+    return counts
+
+
+def observation_model(confusion: Sequence[Sequence[float]] | np.ndarray, floor: float = DEFAULT_FLOOR,
+                      bins: int = 1) -> np.ndarray:
+    """The likelihood table L (K, K x bins), L[i, z] = P(observation z | context i), from a confusion matrix.
+
+    Rows of ``confusion`` (counts or rates; rows true context, columns the CNN's label, or its label and
+    confidence bin, label-major) are normalized to sum to 1, then floored at ``floor``.
+
+    Raises:
+        ValueError: For a matrix not (K, K x bins) or non-finite, a negative entry, an empty row or a
+            floor outside (0, 1 / (K x bins)).
     """
     c = np.asarray(confusion, dtype=np.float64)
-    if c.ndim != 2 or c.shape[0] != c.shape[1] or c.shape[0] < 2:
-        raise ValueError(f"confusion must be a square (K, K) matrix with K >= 2, got shape {c.shape}")
+    if bins < 1 or c.ndim != 2 or c.shape[0] < 2 or c.shape[1] != c.shape[0] * bins:
+        raise ValueError(f"confusion must be a (K, K x {bins}) matrix with K >= 2 (square without confidence "
+                         f"bins), got shape {c.shape}")
     if not np.all(np.isfinite(c)) or np.any(c < 0):
         raise ValueError("confusion entries must be finite and non-negative")
     rows = c.sum(axis=1)
     if np.any(rows <= 0):
         empty = np.flatnonzero(rows <= 0).tolist()
         raise ValueError(f"every confusion row needs a positive sum (rows {empty} are empty)")
-    if not 0.0 < floor < 1.0 / len(c):
-        raise ValueError(f"floor must be in (0, 1/K) = (0, {1.0 / len(c):.3f}), got {floor}")
+    if not 0.0 < floor < 1.0 / c.shape[1]:
+        raise ValueError(f"floor must be in (0, 1/{c.shape[1]}) = (0, {1.0 / c.shape[1]:.3f}), got {floor}")
     return np.maximum(c / rows[:, None], floor)
 
 
@@ -71,7 +118,7 @@ def hazard(frame_period: float, dwell_time: float) -> float:
 
 
 def filter_step(belief: np.ndarray, labels: np.ndarray, likelihood: np.ndarray, h: float) -> np.ndarray:
-    """One transition + observation update of B beliefs (B, K) with CNN labels (B,); returns (B, K).
+    """One transition + observation update of B beliefs (B, K) with observations (B,); returns (B, K).
 
     b'_i = (1 - h) b_i + h (1 - b_i) / (K - 1); b_i ∝ b'_i L[i, z] (see the module docstring).
     """
@@ -95,7 +142,9 @@ def tempered(likelihood: np.ndarray, weight: float) -> np.ndarray:
 
 def filter_sequences(labels: np.ndarray, likelihood: np.ndarray, h: float,
                      starts: np.ndarray | None = None) -> np.ndarray:
-    """Beliefs (T, K) of a label sequence (T,), restarted from the uniform belief at each index in ``starts``.
+    """Beliefs (T, K) of an observation sequence (T,), restarted from the uniform belief at each index in ``starts``.
+
+    ``labels`` index the likelihood's columns: CNN labels, or :func:`observation_index` with confidence bins.
 
     The sequence's episodes are cut at ``starts`` (0 is always a start) and filtered side by side, one
     vectorized :func:`filter_step` per time index over all episodes.
@@ -117,23 +166,29 @@ class ContextFilter:
     """The agent's belief over the visual contexts (see the module docstring).
 
     Args:
-        confusion: (K, K) confusion of the CNN on drive frames (rows true context, columns label).
+        confusion: (K, K x B) confusion of the CNN on drive frames (rows true context, columns its label,
+            or label and confidence bin, label-major), B = len(confidence_edges) + 1.
         frame_period: Time between two CNN frames [s] (``cnn_every`` control steps).
         dwell_time: Expected time the robot stays in one region [s].
-        floor: Smallest likelihood of a label (0 < floor < 1 / K).
+        floor: Smallest likelihood of an observation (0 < floor < 1 / (K x B)).
         evidence_weight: Weight w of one frame's evidence, 0 < w <= 1 (see the module docstring).
+        confidence_edges: Edges of the CNN's top-probability bins, strictly increasing in (0, 1); empty:
+            the observation is the label alone.
 
     Attributes:
-        likelihood: The tempered table L^w (K, K) the updates use.
+        likelihood: The tempered table L^w (K, K x B) the updates use.
         h: The per-frame switch probability.
+        edges: The confidence bin edges.
 
     Raises:
-        ValueError: For a bad matrix, period, dwell time, floor or weight.
+        ValueError: For a bad matrix, period, dwell time, floor, weight or edges.
     """
 
     def __init__(self, confusion: Sequence[Sequence[float]] | np.ndarray, frame_period: float, dwell_time: float,
-                 floor: float = DEFAULT_FLOOR, evidence_weight: float = 1.0) -> None:
-        self.likelihood = tempered(observation_model(confusion, floor), evidence_weight)
+                 floor: float = DEFAULT_FLOOR, evidence_weight: float = 1.0,
+                 confidence_edges: Sequence[float] = ()) -> None:
+        self.edges = check_confidence_edges(confidence_edges)
+        self.likelihood = tempered(observation_model(confusion, floor, len(self.edges) + 1), evidence_weight)
         self.h = hazard(frame_period, dwell_time)
         self.k = len(self.likelihood)
         self.reset()
@@ -142,26 +197,42 @@ class ContextFilter:
         """The uniform belief (an episode start: nothing seen yet)."""
         self.belief = np.full(self.k, 1.0 / self.k)
 
-    def update(self, label: int) -> np.ndarray:
-        """Advance by one CNN frame labelled ``label``; returns the belief (K,) (a copy)."""
+    def observations(self, labels: np.ndarray, confidences: np.ndarray) -> np.ndarray:
+        """The likelihood columns (N,) of CNN labels (N,) read with top probabilities (N,)."""
+        return observation_index(labels, confidences, self.edges)
+
+    def update(self, label: int, confidence: float = 1.0) -> np.ndarray:
+        """Advance by one CNN frame labelled ``label`` with top probability ``confidence``; returns the belief (K,).
+
+        Raises:
+            ValueError: For a label outside [0, K) or a confidence outside [0, 1].
+        """
         if not 0 <= int(label) < self.k:
             raise ValueError(f"label must be in [0, {self.k}), got {label}")
-        self.belief = filter_step(self.belief[None], np.array([int(label)]), self.likelihood, self.h)[0]
+        if not 0.0 <= float(confidence) <= 1.0:
+            raise ValueError(f"confidence must be in [0, 1], got {confidence}")
+        z = self.observations(np.array([int(label)]), np.array([float(confidence)]))
+        self.belief = filter_step(self.belief[None], z, self.likelihood, self.h)[0]
         return self.belief.copy()
 
+    def _sure(self, context: int, frames: int) -> np.ndarray:
+        """Observation indices of ``frames`` frames read as ``context`` with full confidence."""
+        return self.observations(np.full(frames, int(context)), np.ones(frames))
+
     def steady_belief(self, context: int, frames: int = 200) -> np.ndarray:
-        """The belief (K,) after ``frames`` frames that all read ``context`` (the filter's fixed point)."""
-        return filter_sequences(np.full(frames, int(context)), self.likelihood, self.h)[-1]
+        """The belief (K,) after ``frames`` frames that all read ``context`` surely (the filter's fixed point)."""
+        return filter_sequences(self._sure(context, frames), self.likelihood, self.h)[-1]
 
     def switch_frames(self, source: int, target: int, limit: int = 1000) -> int:
         """Frames of label ``target`` after which arg-max b is ``target``, starting from steady ``source``.
 
-        The bound on how long a real change takes (each frame of the new context read correctly), or
-        ``limit`` when it never switches.
+        The bound on how long a real change takes (each frame of the new context read correctly and
+        surely), or ``limit`` when it never switches.
         """
         belief = self.steady_belief(source)[None]
+        z = self._sure(target, 1)
         for n in range(1, limit + 1):
-            belief = filter_step(belief, np.array([int(target)]), self.likelihood, self.h)
+            belief = filter_step(belief, z, self.likelihood, self.h)
             if int(np.argmax(belief[0])) == int(target):
                 return n
         return limit

@@ -49,7 +49,8 @@ METHODS: tuple[str, ...] = ("paccet", "weighted_sum")
 def build_context_filter(config: UsanConfig, dt: float) -> ContextFilter:
     """The context filter of ``config.context_filter``, one frame per ``perception.cnn_every`` steps of ``dt`` [s]."""
     cf = config.context_filter
-    return ContextFilter(cf.confusion, config.perception.cnn_every * dt, cf.dwell_time, cf.floor, cf.evidence_weight)
+    return ContextFilter(cf.confusion, config.perception.cnn_every * dt, cf.dwell_time, cf.floor, cf.evidence_weight,
+                         cf.confidence_edges)
 
 
 def build_scene(percept: Percept, route: Route, objectives: tuple[str, ...],

@@ -23,8 +23,10 @@ from pydantic import (
     NonNegativeInt,
     PositiveFloat,
     PositiveInt,
+    model_validator,
 )
 
+from usan_gym.agents.context_filter import check_confidence_edges
 from usan_gym.config import Items, StrictModel
 from usan_gym.types import VISUAL_CONTEXTS, Context
 
@@ -72,14 +74,23 @@ def _matrix_to_tuples(value: object) -> object:
 
 
 def _check_confusion(rows: tuple[tuple[float, ...], ...]) -> tuple[tuple[float, ...], ...]:
-    """A (K, K) matrix, K = the visual contexts, non-negative entries, every row with a positive sum."""
+    """K rows (K = the visual contexts) of K x B numbers, non-negative, every row with a positive sum.
+
+    B (the confidence bins) is checked against ``confidence_edges`` by the section's model validator.
+    """
     k = len(VISUAL_CONTEXTS)
-    if len(rows) != k or any(len(r) != k for r in rows):
-        raise ValueError(f"must be {k} rows of {k} numbers (rows: true {[c.value for c in VISUAL_CONTEXTS]}, "
-                         f"columns: the CNN's label), got {[len(r) for r in rows]}")
+    if len(rows) != k or any(len(r) != len(rows[0]) for r in rows) or len(rows[0]) % k:
+        raise ValueError(f"must be {k} rows of {k} numbers, or of {k} x B with B confidence bins (rows: true "
+                         f"{[c.value for c in VISUAL_CONTEXTS]}, columns: the CNN's label [and bin, label-major]), "
+                         f"got {[len(r) for r in rows]}")
     if any(v < 0 for r in rows for v in r) or any(sum(r) <= 0 for r in rows):
         raise ValueError("entries must be non-negative and every row must have a positive sum")
     return rows
+
+
+def _check_edges(edges: tuple[float, ...]) -> tuple[float, ...]:
+    """Strictly increasing confidence bin edges in (0, 1)."""
+    return check_confidence_edges(edges)
 
 
 class ContextFilterConfig(AgentModel):
@@ -98,7 +109,23 @@ class ContextFilterConfig(AgentModel):
         (1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0))
     """The CNN's confusion on drive frames, rows the true context, columns the CNN's label (both in
     ``usan_gym.types.VISUAL_CONTEXTS`` order: art_gallery, hallway, other, vending_machine); counts or
-    rates (rows are normalized). The default (a perfect CNN) is no measurement: the shipped file sets it."""
+    rates (rows are normalized). With ``confidence_edges`` each row has 4 x B columns, label-major: column
+    label x B + bin, bin b holding frames whose top probability lies between edges b - 1 and b
+    (``usan-gym eval-context --data DIR --json --confidence-edges ...`` prints it). The default (a perfect CNN)
+    is no measurement: the shipped file sets it."""
+    confidence_edges: Annotated[Items[float], AfterValidator(_check_edges)] = ()
+    """Edges of the CNN's top-probability bins, strictly increasing in (0, 1): the observation is the label
+    and the bin of its probability (empty: the label alone)."""
+
+    @model_validator(mode="after")
+    def _bins_match(self) -> ContextFilterConfig:
+        columns = len(VISUAL_CONTEXTS) * (len(self.confidence_edges) + 1)
+        if len(self.confusion[0]) != columns:
+            raise ValueError(f"confusion has {len(self.confusion[0])} columns; {len(self.confidence_edges)} "
+                             f"confidence edge(s) need {columns} (4 labels x {len(self.confidence_edges) + 1} bins)")
+        if not self.floor < 1.0 / columns:
+            raise ValueError(f"floor {self.floor} must be below 1 / {columns} (one per observation column)")
+        return self
 
 
 class ZoneGeometry(AgentModel):

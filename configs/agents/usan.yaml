@@ -44,16 +44,23 @@ context_filter:
   dwell_time: 14.0           # [s] expected time in one region: switch probability per frame = 0.2 s / 14 s
                              # (measured: 13.9 s, the MultiContext tours of drive frames seed 1)
   floor: 0.01                # smallest P(CNN label | context): no single frame rules a context out
-  evidence_weight: 0.1       # each frame counts 0.1 of an independent look (tempered likelihood): of 0.05-1.0, the
-                             # weight with the best filtered accuracy on drive frames seed 1 (data seeds, not the
-                             # measurement seeds) whose tours change label at most 1.5x as often as the truth
-                             # (all frames 0.904, tours 0.853, 4.0 changes a minute against 3.3); its slowest
-                             # switch (a real change read right) takes 21 frames (4.2 s, < dwell_time / 2)
-  # P(CNN label | true context) on drive frames: rows true, columns the CNN's label, both in the order
-  # art_gallery, hallway, other, vending_machine (counts; rows are normalized). Measured for the shipped CNN:
-  # usan-gym eval-context --data DRIVE_VAL --json, DRIVE_VAL = usan-gym dataset drive-frames --goal-seeker 3
-  # --dwa 3 --usan 1 --seed 1 --frame-every 2 --max-steps 900 (the current scenes: 3266 frames, data seeds).
-  confusion: [[703, 71, 54, 45], [14, 853, 4, 36], [11, 57, 511, 103], [12, 79, 158, 555]]
+  evidence_weight: 0.15      # each frame counts 0.15 of an independent look (tempered likelihood)
+  confidence_edges: [0.9]    # the observation is the CNN's label and whether its top probability is >= 0.9:
+                             # a sure frame and an unsure one weigh what each is measured to be worth
+  # edges and weight chosen together on drive frames seed 1 (data seeds, never the measurement seeds), 2-fold
+  # by episode (the confusion fitted on half the episodes, the other half filtered): of edges none, [0.9],
+  # [0.8, 0.95], [0.7, 0.95], [0.6, 0.8, 0.95], [0.5, 0.7, 0.9, 0.99] and weights 0.05-1.0, the best filtered
+  # accuracy on all frames whose tours change label at most 1.5x as often as the truth: all frames 0.923, tours
+  # 0.861, Other 0.995, 3.8 changes a minute against 3.3 (the label alone at its best weight, 0.1: 0.898, 0.849,
+  # 0.935). Slowest switch on a real change read surely: 10 frames (2 s); one stray frame never switches (>= 7).
+  # P(CNN label, bin | true context) on drive frames: rows true, columns label x bin, label-major (art_gallery
+  # < 0.9, art_gallery >= 0.9, hallway < 0.9, hallway >= 0.9, other ..., vending_machine ...), contexts in the
+  # order art_gallery, hallway, other, vending_machine (counts; rows are normalized). Measured for the shipped CNN:
+  # usan-gym eval-context --data DRIVE_VAL --json --confidence-edges 0.9, DRIVE_VAL = usan-gym dataset drive-frames
+  # --goal-seeker 3 --dwa 3 --usan 1 --seed 1 --frame-every 2 --max-steps 900 (the current scenes: 3266 frames,
+  # data seeds). Its label-only confusion: [[703, 71, 54, 45], [14, 853, 4, 36], [11, 57, 511, 103], [12, 79, 158, 555]].
+  confusion: [[143, 560, 69, 2, 53, 1, 39, 6], [14, 0, 81, 772, 4, 0, 35, 1], [8, 3, 56, 1, 294, 217, 80, 23],
+              [12, 0, 78, 1, 137, 21, 177, 378]]
 zones:                       # activity zones (perception)
   attending_distance: 3.2    # [m] a person within this of a tracked artwork / vending machine attends to it
   object_half_width: 0.7     # [m] half width of the zone's trapezoid at the object

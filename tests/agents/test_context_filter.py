@@ -7,9 +7,12 @@ import pytest
 
 from usan_gym.agents.context_filter import (
     ContextFilter,
+    check_confidence_edges,
+    confidence_confusion,
     filter_sequences,
     filter_step,
     hazard,
+    observation_index,
     observation_model,
 )
 from usan_gym.agents.selector import load_selector_config
@@ -122,3 +125,74 @@ def test_the_shipped_filter_holds_and_switches() -> None:
     switch = np.array([[f.switch_frames(a, b) for b in range(4)] for a in range(4)])
     off = switch[~np.eye(4, dtype=bool)]
     assert off.min() >= 2 and off.max() <= 25  # one stray frame never switches; a real change does within 5 s
+
+
+#: The drive-like confusion split by confidence (edge 0.9): each label's frames in two columns, unsure then
+#: sure. Sure frames are almost always right; unsure ones are mostly the errors.
+BINNED_CONFUSION = np.array([[10, 40, 28, 2, 16, 2, 2, 0], [1, 0, 20, 70, 7, 1, 1, 0],
+                             [2, 0, 18, 2, 22, 50, 6, 0], [2, 0, 18, 2, 20, 5, 13, 40]], dtype=float)
+
+
+def test_observation_index_bins_by_the_top_probability() -> None:
+    labels, conf = np.array([0, 0, 3, 2, 1]), np.array([0.5, 0.95, 0.9, 0.89, 1.0])
+    assert observation_index(labels, conf).tolist() == [0, 0, 3, 2, 1]  # no edges: the label alone
+    assert observation_index(labels, conf, (0.9,)).tolist() == [0, 1, 7, 4, 3]  # label x 2 + (conf >= 0.9)
+    assert observation_index(labels, conf, (0.6, 0.9)).tolist() == [0, 2, 11, 7, 5]
+
+
+def test_confidence_confusion_counts_every_frame_once() -> None:
+    probs = np.array([[0.95, 0.05, 0, 0], [0.5, 0.4, 0.1, 0], [0.1, 0.8, 0.1, 0], [0, 0, 0.05, 0.95]])
+    counts = confidence_confusion(np.array([0, 0, 2, 3]), probs, (0.9,))
+    assert counts.shape == (4, 8) and counts.sum() == 4
+    assert counts[0, 1] == 1 and counts[0, 0] == 1 and counts[2, 2] == 1 and counts[3, 7] == 1
+    # Summed over the bins it is the label-only confusion.
+    plain = confidence_confusion(np.array([0, 0, 2, 3]), probs)
+    assert np.array_equal(counts.reshape(4, 4, 2).sum(axis=2), plain)
+
+
+def test_a_sure_frame_moves_the_belief_more_than_an_unsure_one() -> None:
+    f = ContextFilter(BINNED_CONFUSION, 0.2, 14.0, confidence_edges=(0.9,))
+    for _ in range(60):
+        f.update(ART, 0.99)
+    held = f.belief.copy()
+    unsure = [f.update(HALL, 0.6) for _ in range(8)]
+    assert all(b.argmax() == ART for b in unsure)  # a gallery's side walls read as hallway, unsure
+    f.belief = held.copy()
+    sure = [f.update(HALL, 0.99) for _ in range(8)]
+    assert sure[-1].argmax() == HALL and sure[-1][HALL] > unsure[-1][HALL]
+    # The label-only filter cannot tell the two: the same eight labels move it the same way.
+    plain = ContextFilter(BINNED_CONFUSION.reshape(4, 4, 2).sum(axis=2), 0.2, 14.0)
+    for _ in range(60):
+        plain.update(ART, 0.99)
+    a = [plain.update(HALL, 0.6) for _ in range(8)][-1]
+    for _ in range(60):
+        plain.update(ART, 0.99)
+    assert np.allclose(a, [plain.update(HALL, 0.99) for _ in range(8)][-1])
+
+
+def test_binned_filter_sequences_match_frame_by_frame_updates() -> None:
+    f = ContextFilter(BINNED_CONFUSION, 0.2, 14.0, evidence_weight=0.3, confidence_edges=(0.9,))
+    rng = np.random.default_rng(1)
+    labels, conf = rng.integers(0, 4, 40), rng.uniform(0.3, 1.0, 40)
+    batch = filter_sequences(f.observations(labels, conf), f.likelihood, f.h, np.array([0, 25]))
+    f.reset()
+    one = [f.update(z, c) for z, c in zip(labels[:25], conf[:25], strict=True)]
+    f.reset()
+    one += [f.update(z, c) for z, c in zip(labels[25:], conf[25:], strict=True)]
+    assert np.allclose(batch, np.array(one))
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    (dict(confidence_edges=(0.9,)), "K x 2"),  # a (4, 4) confusion with one edge
+    (dict(confidence_edges=(0.9, 0.5), confusion=np.ones((4, 12))), "strictly increasing"),
+    (dict(confidence_edges=(0.0,), confusion=np.ones((4, 8))), r"\(0, 1\)"),
+    (dict(confidence_edges=(float("nan"),), confusion=np.ones((4, 8))), r"\(0, 1\)"),
+    (dict(confidence_edges=(0.9,), confusion=np.ones((4, 8)), floor=0.2), "floor must be in"),
+])
+def test_bad_confidence_bins_raise_clear_errors(kwargs: dict, match: str) -> None:
+    args = dict(confusion=DRIVE_CONFUSION, frame_period=0.2, dwell_time=14.0) | kwargs
+    with pytest.raises(ValueError, match=match):
+        ContextFilter(**args)
+    with pytest.raises(ValueError, match="confidence"):
+        ContextFilter(BINNED_CONFUSION, 0.2, 14.0, confidence_edges=(0.9,)).update(ART, 1.5)
+    assert check_confidence_edges([0.5, 0.9]) == (0.5, 0.9)

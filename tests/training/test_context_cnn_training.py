@@ -208,6 +208,19 @@ def test_train_and_eval_commands(tiny_data: ImageDataset, tmp_path: Path, capsys
     assert args.func(args) == 0
     text = capsys.readouterr().out
     assert "Precision" in text and "accuracy" in text and "vending_machine" in text
+    # The context filter's measurement: the same frames counted by label and confidence bin.
+    args = parser.parse_args(["eval-context", "--model", str(tmp_path / "m.pt"), "--data",
+                              str(tmp_path / "data" / "val"), "--png", str(tmp_path / "cm3.png"), "--json",
+                              "--confidence-edges", "0.4", "0.8"])
+    assert args.func(args) == 0
+    binned = json.loads(capsys.readouterr().out)["confusion_by_confidence"]
+    counts = np.asarray(binned["counts"])
+    assert binned["edges"] == [0.4, 0.8] and counts.shape == (4, 12)
+    assert np.array_equal(counts.reshape(4, 4, 3).sum(axis=2), np.asarray(out["confusion"]))
+    args = parser.parse_args(["eval-context", "--model", str(tmp_path / "m.pt"), "--data",
+                              str(tmp_path / "data" / "val"), "--confidence-edges", "0.8", "0.4"])
+    with pytest.raises(ValueError, match="strictly increasing"):
+        args.func(args)
     assert 0 < cnn_inference_ms(32, repeats=3) < 1000
 
 

@@ -7,8 +7,9 @@
 * ``usan-gym train-context --data DIR --epochs E --seed S --out FILE`` trains the paper's CNN on
   ``DIR/train`` with early stopping on ``DIR/val`` (or on ``--train`` / ``--val`` folders;
   :mod:`usan_gym.training.context_cnn`);
-* ``usan-gym eval-context [--model FILE] --data DIR [--json]`` prints the paper's Table II layout
-  (precision, recall, F1 per class, overall accuracy) and saves a confusion-matrix PNG;
+* ``usan-gym eval-context [--model FILE] --data DIR [--json] [--confidence-edges P ...]`` prints the paper's
+  Table II layout (precision, recall, F1 per class, overall accuracy) and saves a confusion-matrix PNG (with
+  edges, also the counts by label and confidence bin that the context filter reads);
 * ``usan-gym eval-context --drive [--envs ...] [--drivers ...] [--episodes N] [--seed S] [--json]`` drives
   episodes (development seeds 500000..) and scores every CNN frame raw and after the context filter
   (:func:`usan_gym.experiments.perception.measure_drive_context`).
@@ -26,11 +27,18 @@ from pathlib import Path
 from typing import Any
 
 from usan_gym.agents.context_cnn import default_model_path, load_checkpoint
+from usan_gym.agents.context_filter import check_confidence_edges, confidence_confusion
 from usan_gym.agents.selector import load_selector_config
 from usan_gym.datasets.drive_frames import DRIVE_ENVS, DriveFramesConfig, generate_drive_frames
 from usan_gym.datasets.image_store import load_dataset, save_dataset
 from usan_gym.datasets.images import SPLITS, ImageDatasetConfig, generate_images
-from usan_gym.experiments.perception import DRIVE_EVAL_ENVS, DRIVE_EVAL_SEED, DRIVERS, measure_drive_context
+from usan_gym.experiments.perception import (
+    DRIVE_EVAL_ENVS,
+    DRIVE_EVAL_SEED,
+    DRIVERS,
+    measure_drive_context,
+    predict_proba_batch,
+)
 from usan_gym.experiments.plots import save_confusion_png
 from usan_gym.training.context_cnn import Augmentation, ContextTrainConfig, evaluate, train_context_files
 
@@ -115,6 +123,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--max-steps", type=int, default=1500, help="--drive: most control steps per episode")
     ev.add_argument("--config", default=None, help="--drive: the agent's usan.yaml (default: the shipped one)")
     ev.add_argument("--out", default=None, help="--drive: also write the JSON to this file")
+    ev.add_argument("--confidence-edges", nargs="+", type=float, default=None, metavar="P",
+                    help="--data: also count frames by the CNN's label and top-probability bin (edges in (0, 1)): "
+                         "the context filter's confusion for context_filter.confidence_edges")
     ev.add_argument("--png", default=None, help="confusion-matrix PNG (default DATA/confusion.png)")
     ev.add_argument("--title", default=None, help="figure title")
     ev.add_argument("--json", action="store_true", help="print one JSON object")
@@ -182,6 +193,7 @@ def cmd_eval_context(args: argparse.Namespace) -> int:
         return _eval_drive(args)
     if args.data is None:
         raise ValueError("eval-context needs --data DIR (or --drive)")
+    edges = None if args.confidence_edges is None else check_confidence_edges(args.confidence_edges)
     model_path = Path(args.model) if args.model else default_model_path()
     model, _ = load_checkpoint(model_path)
     ds = load_dataset(args.data)
@@ -189,10 +201,17 @@ def cmd_eval_context(args: argparse.Namespace) -> int:
     png = Path(args.png) if args.png else Path(args.data) / "confusion.png"
     title = args.title or f"{ds.manifest.get('split', Path(args.data).name)} ({len(ds)} images)"
     save_confusion_png(report, png, title)
+    out = {k: report[k] for k in ("accuracy", "per_class", "confusion", "classes")}
+    if edges is not None:
+        counts = confidence_confusion(ds.labels, predict_proba_batch(model, ds.images), edges)
+        out["confusion_by_confidence"] = {"edges": list(edges), "counts": counts.astype(int).tolist()}
     if args.json:
-        print(json.dumps({k: report[k] for k in ("accuracy", "per_class", "confusion", "classes")}, indent=2))
+        print(json.dumps(out, indent=2))
         return 0
     print(format_table(report, title))
+    if "confusion_by_confidence" in out:
+        print(f"confusion by label and confidence bin (edges {list(edges)}), rows true, columns label x bin:")
+        print("\n".join(str(row) for row in out["confusion_by_confidence"]["counts"]))
     print(f"wrote {png}")
     return 0
 
