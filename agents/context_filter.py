@@ -58,10 +58,16 @@ def check_confidence_edges(edges: Sequence[float]) -> tuple[float, ...]:
 def observation_index(labels: np.ndarray, confidences: np.ndarray, edges: Sequence[float] = ()) -> np.ndarray:
     """Observation indices label x B + bin (N,) of CNN labels (N,) and top probabilities (N,), B = len(edges) + 1.
 
-    The bin of a confidence c is the number of edges <= c, so bin B - 1 holds the surest frames.
+    The bin of a confidence c is the number of edges <= c (c equal to an edge is in the bin above it), so
+    bin B - 1 holds the surest frames.
+
+    Raises:
+        ValueError: For a confidence outside [0, 1] or not finite.
     """
-    bins = np.searchsorted(np.asarray(edges, dtype=np.float64), np.asarray(confidences, dtype=np.float64),
-                           side="right")
+    c = np.asarray(confidences, dtype=np.float64)
+    if not np.all((c >= 0.0) & (c <= 1.0)):  # False for NaN too
+        raise ValueError("confidences must be top probabilities in [0, 1]")
+    bins = np.searchsorted(np.asarray(edges, dtype=np.float64), c, side="right")
     return np.asarray(labels, dtype=np.int64) * (len(edges) + 1) + bins
 
 
@@ -201,36 +207,43 @@ class ContextFilter:
         """The likelihood columns (N,) of CNN labels (N,) read with top probabilities (N,)."""
         return observation_index(labels, confidences, self.edges)
 
-    def update(self, label: int, confidence: float = 1.0) -> np.ndarray:
+    def update(self, label: int, confidence: float | None = None) -> np.ndarray:
         """Advance by one CNN frame labelled ``label`` with top probability ``confidence``; returns the belief (K,).
 
         Raises:
-            ValueError: For a label outside [0, K) or a confidence outside [0, 1].
+            ValueError: For a label outside [0, K), a confidence outside [0, 1], or no confidence for a
+                filter with confidence bins (a missing one must not pass for a sure frame).
         """
         if not 0 <= int(label) < self.k:
             raise ValueError(f"label must be in [0, {self.k}), got {label}")
-        if not 0.0 <= float(confidence) <= 1.0:
-            raise ValueError(f"confidence must be in [0, 1], got {confidence}")
+        if confidence is None:
+            if self.edges:
+                raise ValueError("this filter bins the CNN's confidence: update(label, confidence) needs it")
+            confidence = 1.0
         z = self.observations(np.array([int(label)]), np.array([float(confidence)]))
         self.belief = filter_step(self.belief[None], z, self.likelihood, self.h)[0]
         return self.belief.copy()
 
-    def _sure(self, context: int, frames: int) -> np.ndarray:
-        """Observation indices of ``frames`` frames read as ``context`` with full confidence."""
-        return self.observations(np.full(frames, int(context)), np.ones(frames))
+    def _reads(self, context: int, frames: int, confidence: float) -> np.ndarray:
+        """Observation indices of ``frames`` frames read as ``context`` with top probability ``confidence``."""
+        return self.observations(np.full(frames, int(context)), np.full(frames, float(confidence)))
 
-    def steady_belief(self, context: int, frames: int = 200) -> np.ndarray:
-        """The belief (K,) after ``frames`` frames that all read ``context`` surely (the filter's fixed point)."""
-        return filter_sequences(self._sure(context, frames), self.likelihood, self.h)[-1]
+    def steady_belief(self, context: int, frames: int = 200, confidence: float = 1.0) -> np.ndarray:
+        """The belief (K,) after ``frames`` frames that all read ``context`` at ``confidence`` (a fixed point).
 
-    def switch_frames(self, source: int, target: int, limit: int = 1000) -> int:
-        """Frames of label ``target`` after which arg-max b is ``target``, starting from steady ``source``.
+        With confidence bins a run of unsure reads settles where that bin's column is highest, which need
+        not be ``context``: such a read is as likely in some other context (the measured column says).
+        """
+        return filter_sequences(self._reads(context, frames, confidence), self.likelihood, self.h)[-1]
 
-        The bound on how long a real change takes (each frame of the new context read correctly and
-        surely), or ``limit`` when it never switches.
+    def switch_frames(self, source: int, target: int, limit: int = 1000, confidence: float = 1.0) -> int:
+        """Frames of label ``target`` read at ``confidence`` after which arg-max b is ``target`` (from ``source``).
+
+        The bound on how long a real change takes (each frame of the new context read correctly, by
+        default surely), or ``limit`` when it never switches.
         """
         belief = self.steady_belief(source)[None]
-        z = self._sure(target, 1)
+        z = self._reads(target, 1, confidence)
         for n in range(1, limit + 1):
             belief = filter_step(belief, z, self.likelihood, self.h)
             if int(np.argmax(belief[0])) == int(target):

@@ -23,7 +23,8 @@ from pydantic import (
     NonNegativeInt,
     PositiveFloat,
     PositiveInt,
-    model_validator,
+    ValidationInfo,
+    field_validator,
 )
 
 from usan_gym.agents.context_filter import check_confidence_edges
@@ -99,33 +100,48 @@ class ContextFilterConfig(AgentModel):
     dwell_time: PositiveFloat = 14.0
     """Expected time the robot stays in one region [s]; the per-frame switch probability is
     ``cnn_every * dt / dwell_time``."""
-    floor: Annotated[float, Field(gt=0, lt=0.25)] = 0.01
-    """Smallest likelihood of a CNN label given a context, in (0, 1/4)."""
     evidence_weight: Annotated[float, Field(gt=0, le=1)] = 1.0
     """Weight of one CNN frame's evidence in (0, 1]: 1 / (frames per independent look), since consecutive
     drive frames repeat the same view (1 = every frame an independent observation)."""
-    confusion: Annotated[tuple[tuple[NonNegativeFloat, ...], ...], BeforeValidator(_matrix_to_tuples),
-                         AfterValidator(_check_confusion)] = (
+    confidence_edges: Annotated[Items[float], AfterValidator(_check_edges)] = ()
+    """Edges of the CNN's top-probability bins, strictly increasing in (0, 1): the observation is the label
+    and the bin of its probability (empty: the label alone). A probability equal to an edge is in the bin
+    above it."""
+    # validate_default: a default confusion or floor is checked against the edges given (4 columns need none)
+    confusion: Annotated[tuple[tuple[NonNegativeFloat, ...], ...], Field(validate_default=True),
+                         BeforeValidator(_matrix_to_tuples), AfterValidator(_check_confusion)] = (
         (1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0))
     """The CNN's confusion on drive frames, rows the true context, columns the CNN's label (both in
     ``usan_gym.types.VISUAL_CONTEXTS`` order: art_gallery, hallway, other, vending_machine); counts or
-    rates (rows are normalized). With ``confidence_edges`` each row has 4 x B columns, label-major: column
-    label x B + bin, bin b holding frames whose top probability lies between edges b - 1 and b
-    (``usan-gym eval-context --data DIR --json --confidence-edges ...`` prints it). The default (a perfect CNN)
-    is no measurement: the shipped file sets it."""
-    confidence_edges: Annotated[Items[float], AfterValidator(_check_edges)] = ()
-    """Edges of the CNN's top-probability bins, strictly increasing in (0, 1): the observation is the label
-    and the bin of its probability (empty: the label alone)."""
+    rates (rows are normalized). With ``confidence_edges`` e_0 < ... < e_{B-2} each row has 4 x B columns,
+    label-major: column label x B + bin, bin 0 holding top probabilities in [0, e_0), bin b in
+    [e_{b-1}, e_b) and the last bin [e_{B-2}, 1] (``usan-gym eval-context --data DIR --json
+    --confidence-edges ...`` prints it). The default (a perfect CNN) is no measurement: the shipped file
+    sets it."""
+    floor: Annotated[float, Field(gt=0, lt=0.25, validate_default=True)] = 0.01
+    """Smallest likelihood of an observation (a CNN label, or a label and confidence bin) given a context, in
+    (0, 1/4), and below 1 / (the confusion's columns) with confidence bins."""
 
-    @model_validator(mode="after")
-    def _bins_match(self) -> ContextFilterConfig:
-        columns = len(VISUAL_CONTEXTS) * (len(self.confidence_edges) + 1)
-        if len(self.confusion[0]) != columns:
-            raise ValueError(f"confusion has {len(self.confusion[0])} columns; {len(self.confidence_edges)} "
-                             f"confidence edge(s) need {columns} (4 labels x {len(self.confidence_edges) + 1} bins)")
-        if not self.floor < 1.0 / columns:
-            raise ValueError(f"floor {self.floor} must be below 1 / {columns} (one per observation column)")
-        return self
+    @field_validator("confusion")
+    @classmethod
+    def _columns_match_the_bins(cls, rows: tuple[tuple[float, ...], ...],
+                                info: ValidationInfo) -> tuple[tuple[float, ...], ...]:
+        edges = info.data.get("confidence_edges")
+        if edges is None:  # the edges failed their own check; that error is reported
+            return rows
+        columns = len(VISUAL_CONTEXTS) * (len(edges) + 1)
+        if len(rows[0]) != columns:
+            raise ValueError(f"has {len(rows[0])} columns; {len(edges)} confidence edge(s) need {columns} "
+                             f"(4 labels x {len(edges) + 1} bins)")
+        return rows
+
+    @field_validator("floor")
+    @classmethod
+    def _below_one_per_column(cls, floor: float, info: ValidationInfo) -> float:
+        rows = info.data.get("confusion")
+        if rows is not None and not floor < 1.0 / len(rows[0]):
+            raise ValueError(f"must be below 1 / {len(rows[0])} (one per observation column of the confusion)")
+        return floor
 
 
 class ZoneGeometry(AgentModel):

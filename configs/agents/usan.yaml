@@ -43,7 +43,7 @@ perception:
 context_filter:
   dwell_time: 14.0           # [s] expected time in one region: switch probability per frame = 0.2 s / 14 s
                              # (measured: 13.9 s, the MultiContext tours of drive frames seed 1)
-  floor: 0.01                # smallest P(CNN label | context): no single frame rules a context out
+  floor: 0.01                # smallest P(observation | context) (< 1 / 8 with one edge): no single frame rules a context out
   evidence_weight: 0.15      # each frame counts 0.15 of an independent look (tempered likelihood)
   confidence_edges: [0.9]    # the observation is the CNN's label and whether its top probability is >= 0.9:
                              # a sure frame and an unsure one weigh what each is measured to be worth

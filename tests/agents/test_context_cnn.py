@@ -164,6 +164,30 @@ def test_classifier_filter_holds_through_flicker_and_resets() -> None:
         ContextClassifier(ContextCNN(8), ContextFilter(np.eye(3), 0.2, 14.0))
 
 
+def test_the_agent_filters_the_same_observations_as_the_drive_measurement() -> None:
+    """ContextClassifier.predict (the agent, frame by frame) and measure_drive_context (a batch replay) must
+    give the filter the same (label, confidence bin) observations, so the measured accuracy is the agent's."""
+    from usan_gym.agents.context_filter import filter_sequences
+    from usan_gym.experiments.perception import predict_proba_batch
+
+    torch.manual_seed(3)
+    model = ContextCNN(32)
+    images = np.random.default_rng(3).integers(0, 256, (24, 32, 32, 3), dtype=np.uint8)
+    probs = predict_proba_batch(model, images)
+    edges = (float(np.median(probs.max(axis=1))),)  # both bins hold frames
+    confusion = np.random.default_rng(4).uniform(1, 10, (4, 8))
+    offline_filter = ContextFilter(confusion, 0.2, 14.0, evidence_weight=0.5, confidence_edges=edges)
+    offline = filter_sequences(offline_filter.observations(probs.argmax(axis=1), probs.max(axis=1)),
+                               offline_filter.likelihood, offline_filter.h)
+    clf = ContextClassifier(model, ContextFilter(confusion, 0.2, 14.0, evidence_weight=0.5, confidence_edges=edges))
+    online = np.array([clf.predict(image)[1] for image in images])
+    assert np.allclose(online, offline)
+    # Reading every frame as sure (the confidence lost on the way) would give other beliefs.
+    sure = filter_sequences(offline_filter.observations(probs.argmax(axis=1), np.ones(len(probs))),
+                            offline_filter.likelihood, offline_filter.h)
+    assert not np.allclose(online, sure)
+
+
 def test_classifier_resizes_any_image() -> None:
     torch.manual_seed(0)
     clf = ContextClassifier(ContextCNN(32))

@@ -159,15 +159,8 @@ def test_a_sure_frame_moves_the_belief_more_than_an_unsure_one() -> None:
     assert all(b.argmax() == ART for b in unsure)  # a gallery's side walls read as hallway, unsure
     f.belief = held.copy()
     sure = [f.update(HALL, 0.99) for _ in range(8)]
-    assert sure[-1].argmax() == HALL and sure[-1][HALL] > unsure[-1][HALL]
-    # The label-only filter cannot tell the two: the same eight labels move it the same way.
-    plain = ContextFilter(BINNED_CONFUSION.reshape(4, 4, 2).sum(axis=2), 0.2, 14.0)
-    for _ in range(60):
-        plain.update(ART, 0.99)
-    a = [plain.update(HALL, 0.6) for _ in range(8)][-1]
-    for _ in range(60):
-        plain.update(ART, 0.99)
-    assert np.allclose(a, [plain.update(HALL, 0.99) for _ in range(8)][-1])
+    assert sure[-1].argmax() == HALL and sure[-1][HALL] > unsure[-1][HALL] + 0.5
+    assert f.switch_frames(ART, HALL) < f.switch_frames(ART, HALL, confidence=0.6)
 
 
 def test_binned_filter_sequences_match_frame_by_frame_updates() -> None:
@@ -193,6 +186,29 @@ def test_bad_confidence_bins_raise_clear_errors(kwargs: dict, match: str) -> Non
     args = dict(confusion=DRIVE_CONFUSION, frame_period=0.2, dwell_time=14.0) | kwargs
     with pytest.raises(ValueError, match=match):
         ContextFilter(**args)
-    with pytest.raises(ValueError, match="confidence"):
-        ContextFilter(BINNED_CONFUSION, 0.2, 14.0, confidence_edges=(0.9,)).update(ART, 1.5)
+
+
+def test_a_binned_filter_needs_a_real_confidence() -> None:
+    f = ContextFilter(BINNED_CONFUSION, 0.2, 14.0, confidence_edges=(0.9,))
+    for bad in (1.5, -0.1, float("nan")):
+        with pytest.raises(ValueError, match="confidence"):
+            f.update(ART, bad)
+    with pytest.raises(ValueError, match="needs it"):  # a forgotten confidence must not pass for a sure frame
+        f.update(ART)
+    assert np.allclose(_filter().update(ART), _filter().update(ART, 0.3))  # without bins it is not read
     assert check_confidence_edges([0.5, 0.9]) == (0.5, 0.9)
+    # An edge is in the bin above it (the agent's float32 softmax of exactly 0.9 is 0.89999998: below).
+    assert observation_index(np.array([1, 1]), np.array([0.9, np.float32(0.9)]), (0.9,)).tolist() == [3, 2]
+
+
+def test_unsure_hallway_reads_are_weak_evidence_in_the_shipped_filter() -> None:
+    """On drive frames a "hallway" read below 0.9 is about as likely in every room (the measured column), so a
+    run of them moves a held context only slowly; a sure read switches within the shipped bound."""
+    f = build_context_filter(load_selector_config(), dt=0.1)
+    assert f.edges == (0.9,)
+    for source in (ART, OTHER, VEND):
+        assert f.switch_frames(source, HALL) <= 10
+        b = f.steady_belief(source)[None]
+        for _ in range(50):  # 10 s of unsure hallway frames
+            b = filter_step(b, f.observations(np.array([HALL]), np.array([0.5])), f.likelihood, f.h)
+        assert b[0].argmax() == source

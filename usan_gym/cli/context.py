@@ -190,6 +190,9 @@ def cmd_train_context(args: argparse.Namespace) -> int:
 def cmd_eval_context(args: argparse.Namespace) -> int:
     """Evaluate a checkpoint on a dataset (Table II, confusion matrix PNG, optional JSON) or on drives."""
     if args.drive:
+        if args.confidence_edges is not None:
+            raise ValueError("--confidence-edges counts a dataset's frames (--data); with --drive the filter's "
+                             "edges come from --config (context_filter.confidence_edges)")
         return _eval_drive(args)
     if args.data is None:
         raise ValueError("eval-context needs --data DIR (or --drive)")

@@ -155,9 +155,10 @@ def measure_drive_context(env_ids: Sequence[str] = DRIVE_EVAL_ENVS, drivers: Seq
     Each driver drives ``episodes`` episodes of every env on the development seeds ``seed + k`` (the
     default 500000.. are kept for this measurement: nothing is tuned on them); a frame is taken every
     ``perception.cnn_every`` steps, as the agent's CNN runs. The frames are classified in one batch and
-    the labels replayed through the agent's :class:`~usan_gym.agents.context_filter.ContextFilter`
-    (``config.context_filter``, restarted per episode): the same labels and beliefs the agent has on
-    those frames. Label changes per minute count within episodes only.
+    their observations (label, and confidence bin when ``context_filter.confidence_edges`` is set) replayed
+    through the agent's :class:`~usan_gym.agents.context_filter.ContextFilter` (``config.context_filter``,
+    restarted per episode): the same observations and beliefs the agent has on those frames. Label changes
+    per minute count within episodes only.
 
     Returns:
         {"seeds": [first, last], "drivers", "episodes", "frame_period_s", "filter": {...}, "model",
@@ -215,6 +216,7 @@ def predict_proba_batch(model: Any, images: np.ndarray, batch_size: int = 256) -
     # lazy: torch takes about a second to import; only running the network needs it
     import torch
 
+    model.eval()  # inference: no dropout
     out = []
     with torch.no_grad():
         for i in range(0, len(images), batch_size):
