@@ -208,6 +208,23 @@ def resize(x: torch.Tensor, size: int) -> torch.Tensor:
     return F.interpolate(x, size=(size, size), mode="bilinear", align_corners=False, antialias=True)
 
 
+def predict_probabilities(model: nn.Module, images: np.ndarray, batch_size: int = 256) -> np.ndarray:
+    """Softmax outputs (N, K) float64 of a ``ContextCNN`` on uint8 images (N, H, W, 3), in eval mode, in batches.
+
+    Images are resized to the model's input when needed; the arg-max of a row is the CNN's label.
+    """
+    # lazy: torch takes about a second to import; only running the network needs it
+    import torch
+
+    model.eval()  # inference: no dropout
+    out = []
+    with torch.no_grad():
+        for start in range(0, len(images), batch_size):
+            x = resize(to_tensor(images[start:start + batch_size]), model.input_size)
+            out.append(model.predict_proba(x).numpy().astype(np.float64))
+    return np.concatenate(out) if out else np.zeros((0, len(CLASS_NAMES)))
+
+
 # ----------------------------------------------------------------------------- checkpoints
 def save_checkpoint(model: nn.Module, meta: dict[str, Any], path: str | Path) -> Path:
     """Write a ``ContextCNN``'s {"state_dict", "meta"} with ``torch.save`` (tensors and plain JSON-like meta only)."""

@@ -20,6 +20,7 @@ from usan_gym.agents.context_cnn import (
     flicker_per_minute,
     load_checkpoint,
     network_class,
+    predict_probabilities,
     rolling_mean,
     save_checkpoint,
 )
@@ -168,12 +169,11 @@ def test_the_agent_filters_the_same_observations_as_the_drive_measurement() -> N
     """ContextClassifier.predict (the agent, frame by frame) and measure_drive_context (a batch replay) must
     give the filter the same (label, confidence bin) observations, so the measured accuracy is the agent's."""
     from usan_gym.agents.context_filter import filter_sequences
-    from usan_gym.experiments.perception import predict_proba_batch
 
     torch.manual_seed(3)
     model = ContextCNN(32)
     images = np.random.default_rng(3).integers(0, 256, (24, 32, 32, 3), dtype=np.uint8)
-    probs = predict_proba_batch(model, images)
+    probs = predict_probabilities(model, images)
     edges = (float(np.median(probs.max(axis=1))),)  # both bins hold frames
     confusion = np.random.default_rng(4).uniform(1, 10, (4, 8))
     offline_filter = ContextFilter(confusion, 0.2, 14.0, evidence_weight=0.5, confidence_edges=edges)

@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from usan_gym.agents.context_cnn import default_model_path, load_checkpoint
+from usan_gym.agents.context_cnn import default_model_path, load_checkpoint, predict_probabilities
 from usan_gym.agents.context_filter import check_confidence_edges, confidence_confusion
 from usan_gym.agents.selector import load_selector_config
 from usan_gym.datasets.drive_frames import DRIVE_ENVS, DriveFramesConfig, generate_drive_frames
@@ -37,7 +37,6 @@ from usan_gym.experiments.perception import (
     DRIVE_EVAL_SEED,
     DRIVERS,
     measure_drive_context,
-    predict_proba_batch,
 )
 from usan_gym.experiments.plots import save_confusion_png
 from usan_gym.training.context_cnn import Augmentation, ContextTrainConfig, evaluate, train_context_files
@@ -206,7 +205,7 @@ def cmd_eval_context(args: argparse.Namespace) -> int:
     save_confusion_png(report, png, title)
     out = {k: report[k] for k in ("accuracy", "per_class", "confusion", "classes")}
     if edges is not None:
-        counts = confidence_confusion(ds.labels, predict_proba_batch(model, ds.images), edges)
+        counts = confidence_confusion(ds.labels, predict_probabilities(model, ds.images), edges)
         out["confusion_by_confidence"] = {"edges": list(edges), "counts": counts.astype(int).tolist()}
     if args.json:
         print(json.dumps(out, indent=2))

@@ -26,8 +26,7 @@ from usan_gym.agents.context_cnn import (
     ContextClassifier,
     default_model_path,
     load_checkpoint,
-    resize,
-    to_tensor,
+    predict_probabilities,
 )
 from usan_gym.agents.context_filter import filter_sequences
 from usan_gym.agents.localization import ObjectTracker, localize_objects
@@ -190,7 +189,7 @@ def measure_drive_context(env_ids: Sequence[str] = DRIVE_EVAL_ENVS, drivers: Seq
         finally:
             env.close()
         y, st = np.concatenate(truth), np.asarray(starts)
-        probs = predict_proba_batch(model, np.concatenate(frames))
+        probs = predict_probabilities(model, np.concatenate(frames))
         pred = probs.argmax(axis=1)
         cf = build_context_filter(config, period / every)
         filtered = filter_sequences(cf.observations(pred, probs.max(axis=1)), cf.likelihood, cf.h, st).argmax(axis=1)
@@ -209,25 +208,6 @@ def measure_drive_context(env_ids: Sequence[str] = DRIVE_EVAL_ENVS, drivers: Seq
                               "confidence_edges": list(config.context_filter.confidence_edges),
                               "confusion": [list(r) for r in config.context_filter.confusion]}})
     return result
-
-
-def predict_proba_batch(model: Any, images: np.ndarray, batch_size: int = 256) -> np.ndarray:
-    """Softmax outputs (N, K) of a ``ContextCNN`` on uint8 images (N, H, W, 3), resized to its input when needed."""
-    # lazy: torch takes about a second to import; only running the network needs it
-    import torch
-
-    model.eval()  # inference: no dropout
-    out = []
-    with torch.no_grad():
-        for i in range(0, len(images), batch_size):
-            x = resize(to_tensor(images[i:i + batch_size]), model.input_size)
-            out.append(model.predict_proba(x).numpy().astype(np.float64))
-    return np.concatenate(out) if out else np.zeros((0, len(CLASS_NAMES)))
-
-
-def predict_batch(model: Any, images: np.ndarray, batch_size: int = 256) -> np.ndarray:
-    """Arg-max labels (N,) of a ``ContextCNN`` on uint8 images (N, H, W, 3), resized to its input when needed."""
-    return predict_proba_batch(model, images, batch_size).argmax(axis=1).astype(np.int64)
 
 
 def _box_targets(layout: Any, pose: np.ndarray) -> dict[str, tuple[np.ndarray, list[np.ndarray]]]:

@@ -35,9 +35,8 @@ from usan_gym.agents.context_cnn import (
     DEFAULT_FC,
     load_checkpoint,
     network_class,
-    resize,
+    predict_probabilities,
     save_checkpoint,
-    to_tensor,
 )
 from usan_gym.datasets.image_store import load_dataset
 from usan_gym.training.classification import classification_report
@@ -141,16 +140,7 @@ def channel_stats(images: np.ndarray) -> tuple[list[float], list[float]]:
 
 def predict_labels(model: nn.Module, images: np.ndarray, batch_size: int = 256) -> np.ndarray:
     """Arg-max labels (N,) of a ``ContextCNN`` on uint8 images (N, H, W, 3), resized to its input when needed."""
-    # lazy: torch takes about a second to import; only training and evaluation need it
-    import torch
-
-    model.eval()
-    out = []
-    with torch.no_grad():
-        for start in range(0, len(images), batch_size):
-            x = resize(to_tensor(images[start:start + batch_size]), model.input_size)
-            out.append(model(x).argmax(dim=1).numpy())
-    return np.concatenate(out) if out else np.zeros(0, dtype=np.int64)
+    return predict_probabilities(model, images, batch_size).argmax(axis=1).astype(np.int64)
 
 
 def evaluate(model: nn.Module, images: np.ndarray, labels: np.ndarray) -> dict[str, Any]:
