@@ -79,6 +79,21 @@ def test_an_agents_intervals_do_not_depend_on_the_other_agents_in_the_report() -
     assert both["low"] < both["mean"] < both["high"]
 
 
+def test_a_resumed_reports_order_is_the_configs_not_the_csvs() -> None:
+    """A resume appends re-run agents' rows at the end of episodes.csv; the report keeps the asked order."""
+    usan = [_record("usan", s, "success", 0.0) for s in range(3)]
+    dwa = [_record("dwa", s, "success", 1.0) for s in range(3)]
+    other_env = [EpisodeRecord("usan/Other-v0", "usan", 0, 10, 0.0, "success", {"success": 1.0}, wall_s=0.1)]
+    config = {"reference": "usan", "envs": ["usan/Other-v0", ENV], "agents": ["usan", "dwa"]}
+    report = build_report(dwa + usan + other_env, config)
+    assert list(report["envs"]) == ["usan/Other-v0", ENV]
+    assert list(report["envs"][ENV]["agents"]) == ["usan", "dwa"]
+    table = "\n".join(summary_section(report))
+    assert table.index("| usan |") < table.index("| dwa |")
+    # Without a preferred order: as the rows appear.
+    assert list(build_report(dwa + usan, {"reference": "usan"})["envs"][ENV]["agents"]) == ["dwa", "usan"]
+
+
 @pytest.mark.slow
 def test_study_runs_resumes_and_reports(tmp_path: Path) -> None:
     out = tmp_path / "study"

@@ -269,12 +269,22 @@ def _paired(reference: Sequence[EpisodeRecord], other: Sequence[EpisodeRecord]) 
     return result
 
 
+def _ordered(names: Iterable[str], preferred: Sequence[str]) -> list[str]:
+    """The distinct ``names``: those in ``preferred`` in its order, then the rest in order of appearance."""
+    present = dict.fromkeys(names)
+    return [n for n in preferred if n in present] + [n for n in present if n not in preferred]
+
+
 def build_report(records: Sequence[EpisodeRecord], config: dict[str, Any]) -> dict[str, Any]:
-    """``report.json``: per env and agent the intervals, and the paired comparisons with the reference agent."""
+    """``report.json``: per env and agent the intervals, and the paired comparisons with the reference agent.
+
+    Envs and agents come in ``config``'s order (``envs``, ``agents``), then any others in the order they first
+    appear: a resumed study's report, whose CSV holds rows in the order they ran, reads as a fresh one's.
+    """
     envs: dict[str, Any] = {}
-    for env_id in dict.fromkeys(r.env_id for r in records):
+    for env_id in _ordered((r.env_id for r in records), config.get("envs", ())):
         in_env = [r for r in records if r.env_id == env_id]
-        agents = list(dict.fromkeys(r.agent for r in in_env))
+        agents = _ordered((r.agent for r in in_env), config.get("agents", ()))
         groups = {a: sorted((r for r in in_env if r.agent == a), key=lambda r: r.seed) for a in agents}
         entry: dict[str, Any] = {"agents": {a: _row(g) for a, g in groups.items()}}
         reference = config.get("reference", REFERENCE_AGENT)
