@@ -47,8 +47,9 @@ context_filter:
   evidence_weight: 0.15      # each frame counts 0.15 of an independent look (tempered likelihood)
   confidence_edges: [0.9]    # the observation is the CNN's label and whether its top probability is >= 0.9:
                              # a sure frame and an unsure one weigh what each is measured to be worth
-  # edges and weight chosen together on drive frames seed 1 (data seeds, never the measurement seeds), 2-fold
-  # by episode (the confusion fitted on half the episodes, the other half filtered): of edges none, [0.9],
+  # edges and weight chosen together on drive frames seed 1 (data seeds, never the measurement seeds) by
+  # usan-gym eval-context --data DRIVE_VAL --tune-filter, 2-fold by episode (the confusion fitted on half the
+  # episodes, the other half filtered): of edges none, [0.9],
   # [0.8, 0.95], [0.7, 0.95], [0.6, 0.8, 0.95], [0.5, 0.7, 0.9, 0.99] and weights 0.05-1.0, the best filtered
   # accuracy on all frames whose tours change label at most 1.5x as often as the truth: all frames 0.923, tours
   # 0.861, Other 0.995, 3.8 changes a minute against 3.3 (the label alone at its best weight, 0.1: 0.898, 0.849,

@@ -221,6 +221,13 @@ def test_train_and_eval_commands(tiny_data: ImageDataset, tmp_path: Path, capsys
                               str(tmp_path / "data" / "val"), "--confidence-edges", "0.8", "0.4"])
     with pytest.raises(ValueError, match="strictly increasing"):
         args.func(args)
+    args = parser.parse_args(["eval-context", "--model", str(tmp_path / "m.pt"), "--data",
+                              str(tmp_path / "data" / "val"), "--tune-filter"])
+    with pytest.raises(ValueError, match="not a drive-frames set"):  # curated images have no episodes
+        args.func(args)
+    with pytest.raises(ValueError, match="not with --drive"):
+        args = parser.parse_args(["eval-context", "--drive", "--tune-filter"])
+        args.func(args)
     assert 0 < cnn_inference_ms(32, repeats=3) < 1000
 
 

@@ -9,7 +9,8 @@
   :mod:`usan_gym.training.context_cnn`);
 * ``usan-gym eval-context [--model FILE] --data DIR [--json] [--confidence-edges P ...]`` prints the paper's
   Table II layout (precision, recall, F1 per class, overall accuracy) and saves a confusion-matrix PNG (with
-  edges, also the counts by label and confidence bin that the context filter reads);
+  edges, also the counts by label and confidence bin that the context filter reads); with ``--tune-filter`` on
+  a drive-frames set it chooses the filter's confidence edges and evidence weight instead;
 * ``usan-gym eval-context --drive [--envs ...] [--drivers ...] [--episodes N] [--seed S] [--json]`` drives
   episodes (development seeds 500000..) and scores every CNN frame raw and after the context filter
   (:func:`usan_gym.experiments.perception.measure_drive_context`).
@@ -26,12 +27,14 @@ import time
 from pathlib import Path
 from typing import Any
 
+from usan_gym.agent import SensorSpec
 from usan_gym.agents.context_cnn import default_model_path, load_checkpoint, predict_probabilities
 from usan_gym.agents.context_filter import check_confidence_edges, confidence_confusion
 from usan_gym.agents.selector import load_selector_config
 from usan_gym.datasets.drive_frames import DRIVE_ENVS, DriveFramesConfig, generate_drive_frames
 from usan_gym.datasets.image_store import load_dataset, save_dataset
 from usan_gym.datasets.images import SPLITS, ImageDatasetConfig, generate_images
+from usan_gym.experiments.filter_tuning import tune_context_filter
 from usan_gym.experiments.perception import (
     DRIVE_EVAL_ENVS,
     DRIVE_EVAL_SEED,
@@ -120,11 +123,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--seed", type=int, default=DRIVE_EVAL_SEED,
                     help="--drive: first reset seed (development seeds 500000.. are kept for this measurement)")
     ev.add_argument("--max-steps", type=int, default=1500, help="--drive: most control steps per episode")
-    ev.add_argument("--config", default=None, help="--drive: the agent's usan.yaml (default: the shipped one)")
+    ev.add_argument("--config", default=None,
+                    help="--drive, --tune-filter: the agent's usan.yaml (default: the shipped one)")
     ev.add_argument("--out", default=None, help="--drive: also write the JSON to this file")
     ev.add_argument("--confidence-edges", nargs="+", type=float, default=None, metavar="P",
                     help="--data: also count frames by the CNN's label and top-probability bin (edges in (0, 1)): "
                          "the context filter's confusion for context_filter.confidence_edges")
+    ev.add_argument("--tune-filter", action="store_true",
+                    help="--data (a drive-frames set of data seeds): choose the context filter's confidence edges "
+                         "and evidence weight, k-fold by episode (usan_gym.experiments.filter_tuning)")
     ev.add_argument("--png", default=None, help="confusion-matrix PNG (default DATA/confusion.png)")
     ev.add_argument("--title", default=None, help="figure title")
     ev.add_argument("--json", action="store_true", help="print one JSON object")
@@ -189,6 +196,8 @@ def cmd_train_context(args: argparse.Namespace) -> int:
 def cmd_eval_context(args: argparse.Namespace) -> int:
     """Evaluate a checkpoint on a dataset (Table II, confusion matrix PNG, optional JSON) or on drives."""
     if args.drive:
+        if args.tune_filter:
+            raise ValueError("--tune-filter works on a drive-frames set (--data DIR), not with --drive")
         if args.confidence_edges is not None:
             raise ValueError("--confidence-edges counts a dataset's frames (--data); with --drive the filter's "
                              "edges come from --config (context_filter.confidence_edges)")
@@ -199,6 +208,8 @@ def cmd_eval_context(args: argparse.Namespace) -> int:
     model_path = Path(args.model) if args.model else default_model_path()
     model, _ = load_checkpoint(model_path)
     ds = load_dataset(args.data)
+    if args.tune_filter:
+        return _tune_filter(args, model, ds)
     report = evaluate(model, ds.images, ds.labels)
     png = Path(args.png) if args.png else Path(args.data) / "confusion.png"
     title = args.title or f"{ds.manifest.get('split', Path(args.data).name)} ({len(ds)} images)"
@@ -215,6 +226,30 @@ def cmd_eval_context(args: argparse.Namespace) -> int:
         print(f"confusion by label and confidence bin (edges {list(edges)}), rows true, columns label x bin:")
         print("\n".join(str(row) for row in out["confusion_by_confidence"]["counts"]))
     print(f"wrote {png}")
+    return 0
+
+
+def _tune_filter(args: argparse.Namespace, model: Any, ds: Any) -> int:
+    """``eval-context --data DRIVE_FRAMES --tune-filter``: :mod:`usan_gym.experiments.filter_tuning`."""
+    config = load_selector_config(args.config) if args.config else load_selector_config()
+    if "episodes" not in ds.manifest:
+        raise ValueError(f"{args.data} is not a drive-frames set (its manifest lists no episodes)")
+    period = int(ds.manifest["frame_every"]) * SensorSpec().dt
+    result = tune_context_filter(model, ds.images, ds.labels, ds.manifest["episodes"], period, config)
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(f"{result['frames']} frames, {result['episodes']} episodes, {result['folds']}-fold by episode; "
+          f"tour label changes: truth {result['truth_tour_changes_per_min']:.1f} / min, "
+          f"allowed {result['max_change_ratio']}x")
+    print(f"{'edges':24s} {'weight':>6s} {'all':>6s} {'tour':>6s} {'chg/min':>8s}")
+    for r in result["rows"]:
+        tour = "-" if r["accuracy_tour"] is None else f"{r['accuracy_tour']:.3f}"
+        print(f"{str(r['edges']):24s} {r['evidence_weight']:6.3f} {r['accuracy']:6.3f} {tour:>6s} "
+              f"{r['tour_changes_per_min']:8.1f}")
+    c = result["chosen"]
+    print(f"chosen: confidence_edges {c['edges']}, evidence_weight {c['evidence_weight']} (all frames "
+          f"{c['accuracy']:.3f}); its confusion: eval-context --data {args.data} --json --confidence-edges ...")
     return 0
 
 

@@ -86,7 +86,7 @@ def drive_episode(env: gym.Env, agent: Agent, seed: int, frame_every: int,
     return np.stack(images), np.asarray(labels, dtype=np.int64), np.stack(poses)
 
 
-def _changes_per_minute(labels: np.ndarray, starts: np.ndarray, frame_period: float) -> float:
+def changes_per_minute(labels: np.ndarray, starts: np.ndarray, frame_period: float) -> float:
     """Label changes per minute of a sequence cut into episodes at ``starts`` (changes across a cut do not count)."""
     y = np.asarray(labels)
     if len(y) < 2:
@@ -114,9 +114,9 @@ def _scores(pred: np.ndarray, filtered: np.ndarray, truth: np.ndarray, starts: n
     return {
         "frames": int(len(truth)), "accuracy_raw": float(np.mean(pred == truth)),
         "accuracy_filtered": float(np.mean(filtered == truth)), "per_class": per_class,
-        "changes_per_min": {"raw": _changes_per_minute(pred, starts, frame_period),
-                            "filtered": _changes_per_minute(filtered, starts, frame_period),
-                            "truth": _changes_per_minute(truth, starts, frame_period)},
+        "changes_per_min": {"raw": changes_per_minute(pred, starts, frame_period),
+                            "filtered": changes_per_minute(filtered, starts, frame_period),
+                            "truth": changes_per_minute(truth, starts, frame_period)},
         "dwell_time_truth_s": dwell_time(truth, starts, frame_period),
     }
 

@@ -1,0 +1,74 @@
+"""Choosing the context filter's edges and weight on drive frames (usan_gym.experiments.filter_tuning)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from usan_gym.agents.context_cnn import ContextCNN
+from usan_gym.agents.selector import load_selector_config
+from usan_gym.experiments.filter_tuning import TOUR_ENV, sweep_context_filter, tune_context_filter
+
+
+def _drives(seed: int = 0) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+    """Six episodes of random frames: four single-context rooms and two tours that change context (every
+    context in both folds of two)."""
+    rng = np.random.default_rng(seed)
+    episodes = [{"env": "usan/Other-v0", "frames": 20}, {"env": "usan/VendingMachine-v0", "frames": 20},
+                {"env": TOUR_ENV, "frames": 120}, {"env": "usan/Other-v0", "frames": 20},
+                {"env": "usan/VendingMachine-v0", "frames": 20}, {"env": TOUR_ENV, "frames": 120}]
+    truth = np.concatenate([np.full(20, 2), np.full(20, 3), np.repeat([1, 0], 60), np.full(20, 2), np.full(20, 3),
+                            np.repeat([0, 1], 60)])
+    images = rng.integers(0, 256, (len(truth), 16, 16, 3), dtype=np.uint8)
+    return images, truth, episodes
+
+
+def _cnn_like(truth: np.ndarray, seed: int = 1) -> np.ndarray:
+    """Softmax-like outputs: the true context's share high on most frames, a wrong one sometimes, surely or not."""
+    rng = np.random.default_rng(seed)
+    probs = rng.dirichlet(np.ones(4), len(truth))
+    wrong = rng.random(len(truth)) < 0.3
+    target = np.where(wrong, rng.integers(0, 4, len(truth)), truth)
+    share = np.where(wrong, 0.5, rng.uniform(0.6, 1.0, len(truth)))
+    probs *= (1 - share)[:, None]
+    probs[np.arange(len(truth)), target] += share
+    return probs
+
+
+def test_the_sweep_scores_every_pair_and_picks_the_best_within_the_change_bound() -> None:
+    _, truth, episodes = _drives()
+    probs = _cnn_like(truth)
+    edges, weights = [(), (0.55,)], [0.1, 0.5, 1.0]
+    out = sweep_context_filter(probs, truth, episodes, 0.2, load_selector_config(), edges, weights)
+    assert len(out["rows"]) == 6 and out["frames"] == 320 and out["folds"] == 2
+    truth_changes = out["truth_tour_changes_per_min"]
+    assert truth_changes == pytest.approx(2 / (240 * 0.2 / 60))  # one change in each 24 s tour
+    allowed = [r for r in out["rows"] if r["tour_changes_per_min"] <= 1.5 * truth_changes + 1e-9]
+    assert allowed and out["chosen"] in allowed
+    assert out["chosen"]["accuracy"] == max(r["accuracy"] for r in allowed)
+    assert out["chosen"]["accuracy"] > float(np.mean(probs.argmax(axis=1) == truth))  # the filter helps
+    assert set(out["chosen"]["accuracy_per_env"]) == {"usan/Other-v0", "usan/VendingMachine-v0", TOUR_ENV}
+    assert sweep_context_filter(probs, truth, episodes, 0.2, load_selector_config(), edges, weights) == out
+
+
+def test_the_cnn_wrapper_sweeps_the_models_outputs() -> None:
+    torch.manual_seed(0)
+    images, truth, episodes = _drives()
+    out = tune_context_filter(ContextCNN(16), images, truth, episodes, 0.2, load_selector_config(),
+                              edge_sets=[()], weights=[0.1], max_change_ratio=1e6)
+    assert len(out["rows"]) == 1 and 0.0 <= out["chosen"]["accuracy"] <= 1.0
+
+
+def test_the_sweep_refuses_what_it_cannot_measure() -> None:
+    _, truth, episodes = _drives()
+    probs = _cnn_like(truth)
+    config = load_selector_config()
+    with pytest.raises(ValueError, match="drive-frames set"):
+        sweep_context_filter(probs[:-1], truth[:-1], episodes, 0.2, config)
+    with pytest.raises(ValueError, match="folds >= 2"):
+        sweep_context_filter(probs, truth, episodes, 0.2, config, folds=1)
+    with pytest.raises(ValueError, match="no frames of context"):  # one fold holds the only vending frames
+        sweep_context_filter(probs[:180], truth[:180], episodes[:4], 0.2, config, folds=3)
+    with pytest.raises(ValueError, match="no candidate"):
+        sweep_context_filter(probs, truth, episodes, 0.2, config, [()], [1.0], max_change_ratio=0.0)
