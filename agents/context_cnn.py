@@ -213,15 +213,9 @@ def predict_probabilities(model: nn.Module, images: np.ndarray, batch_size: int 
 
     Images are resized to the model's input when needed; the arg-max of a row is the CNN's label.
     """
-    # lazy: torch takes about a second to import; only running the network needs it
-    import torch
-
-    model.eval()  # inference: no dropout
-    out = []
-    with torch.no_grad():
-        for start in range(0, len(images), batch_size):
-            x = resize(to_tensor(images[start:start + batch_size]), model.input_size)
-            out.append(model.predict_proba(x).numpy().astype(np.float64))
+    model.eval()  # inference: no dropout (predict_proba runs without gradients)
+    out = [model.predict_proba(resize(to_tensor(images[start:start + batch_size]), model.input_size))
+           .numpy().astype(np.float64) for start in range(0, len(images), batch_size)]
     return np.concatenate(out) if out else np.zeros((0, len(CLASS_NAMES)))
 
 

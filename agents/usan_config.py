@@ -77,7 +77,7 @@ def _matrix_to_tuples(value: object) -> object:
 def _check_confusion(rows: tuple[tuple[float, ...], ...]) -> tuple[tuple[float, ...], ...]:
     """K rows (K = the visual contexts) of K x B numbers, non-negative, every row with a positive sum.
 
-    B (the confidence bins) is checked against ``confidence_edges`` by the section's model validator.
+    B (the confidence bins) is checked against ``confidence_edges`` by the section's ``confusion`` validator.
     """
     k = len(VISUAL_CONTEXTS)
     if len(rows) != k or any(len(r) != len(rows[0]) for r in rows) or len(rows[0]) % k:
@@ -89,11 +89,6 @@ def _check_confusion(rows: tuple[tuple[float, ...], ...]) -> tuple[tuple[float, 
     return rows
 
 
-def _check_edges(edges: tuple[float, ...]) -> tuple[float, ...]:
-    """Strictly increasing confidence bin edges in (0, 1)."""
-    return check_confidence_edges(edges)
-
-
 class ContextFilterConfig(AgentModel):
     """The discrete Bayes filter over the visual contexts (:mod:`usan_gym.agents.context_filter`)."""
 
@@ -103,7 +98,7 @@ class ContextFilterConfig(AgentModel):
     evidence_weight: Annotated[float, Field(gt=0, le=1)] = 1.0
     """Weight of one CNN frame's evidence in (0, 1]: 1 / (frames per independent look), since consecutive
     drive frames repeat the same view (1 = every frame an independent observation)."""
-    confidence_edges: Annotated[Items[float], AfterValidator(_check_edges)] = ()
+    confidence_edges: Annotated[Items[float], AfterValidator(check_confidence_edges)] = ()
     """Edges of the CNN's top-probability bins, strictly increasing in (0, 1): the observation is the label
     and the bin of its probability (empty: the label alone). A probability equal to an edge is in the bin
     above it."""

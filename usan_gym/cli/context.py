@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from usan_gym.agent import SensorSpec
-from usan_gym.agents.context_cnn import default_model_path, load_checkpoint, predict_probabilities
+from usan_gym.agents.context_cnn import CLASS_NAMES, default_model_path, load_checkpoint, predict_probabilities
 from usan_gym.agents.context_filter import check_confidence_edges, confidence_confusion
 from usan_gym.agents.selector import load_selector_config
 from usan_gym.datasets.drive_frames import DRIVE_ENVS, DriveFramesConfig, generate_drive_frames
@@ -42,7 +42,8 @@ from usan_gym.experiments.perception import (
     measure_drive_context,
 )
 from usan_gym.experiments.plots import save_confusion_png
-from usan_gym.training.context_cnn import Augmentation, ContextTrainConfig, evaluate, train_context_files
+from usan_gym.training.classification import classification_report
+from usan_gym.training.context_cnn import Augmentation, ContextTrainConfig, train_context_files
 
 
 # ----------------------------------------------------------------------------- registration
@@ -210,13 +211,14 @@ def cmd_eval_context(args: argparse.Namespace) -> int:
     ds = load_dataset(args.data)
     if args.tune_filter:
         return _tune_filter(args, model, ds)
-    report = evaluate(model, ds.images, ds.labels)
+    probs = predict_probabilities(model, ds.images)  # one pass: Table II and the binned counts
+    report = classification_report(ds.labels, probs.argmax(axis=1), CLASS_NAMES)
     png = Path(args.png) if args.png else Path(args.data) / "confusion.png"
     title = args.title or f"{ds.manifest.get('split', Path(args.data).name)} ({len(ds)} images)"
     save_confusion_png(report, png, title)
     out = {k: report[k] for k in ("accuracy", "per_class", "confusion", "classes")}
     if edges is not None:
-        counts = confidence_confusion(ds.labels, predict_probabilities(model, ds.images), edges)
+        counts = confidence_confusion(ds.labels, probs, edges)
         out["confusion_by_confidence"] = {"edges": list(edges), "counts": counts.astype(int).tolist()}
     if args.json:
         print(json.dumps(out, indent=2))
