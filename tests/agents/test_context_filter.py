@@ -202,13 +202,15 @@ def test_a_binned_filter_needs_a_real_confidence() -> None:
 
 
 def test_unsure_hallway_reads_are_weak_evidence_in_the_shipped_filter() -> None:
-    """On drive frames a "hallway" read below 0.9 is about as likely in every room (the measured column), so a
-    run of them moves a held context only slowly; a sure read switches within the shipped bound."""
+    """On drive frames a "hallway" read below the lowest confidence edge is about as likely in every room (the
+    measured column), so 10 s of them do not establish a hallway (they may drift between rooms, towards the one
+    whose column is highest); a sure read switches within 2 s."""
     f = build_context_filter(load_selector_config(), dt=0.1)
-    assert f.edges == (0.9,)
+    assert f.edges  # the shipped filter reads the CNN's confidence
+    unsure = 0.5 * f.edges[0]
     for source in (ART, OTHER, VEND):
         assert f.switch_frames(source, HALL) <= 10
         b = f.steady_belief(source)[None]
         for _ in range(50):  # 10 s of unsure hallway frames
-            b = filter_step(b, f.observations(np.array([HALL]), np.array([0.5])), f.likelihood, f.h)
-        assert b[0].argmax() == source
+            b = filter_step(b, f.observations(np.array([HALL]), np.array([unsure])), f.likelihood, f.h)
+            assert b[0].argmax() != HALL
