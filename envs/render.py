@@ -372,7 +372,7 @@ class TopDownRenderer:
         self._draw_proxemics(pixels, positions[active])
         image = Image.fromarray(pixels)
         draw = ImageDraw.Draw(image, "RGBA")
-        self._draw_activity_zones(draw, active)
+        self._draw_activity_zones(draw, np.asarray(state.attending, dtype=bool).reshape(-1))
         self._draw_groups(draw)
         lines = self._queue_lines(positions, active) if queue_lines is None else queue_lines
         self._draw_queues(draw, lines)
@@ -415,7 +415,7 @@ class TopDownRenderer:
             window[mask_outline(inside) & (d2 >= (radius - 1.5 / s) ** 2)] = outline
 
     def _draw_activity_zones(self, draw: ImageDraw.ImageDraw, active: np.ndarray) -> None:
-        """The activity zone of each person still present (the metric ignores those who left)."""
+        """The activity zone of each person still attending (the metric ignores those who left or walk away)."""
         for zone in self.layout.activity_zones:
             if 0 <= zone.person < len(active) and active[zone.person]:
                 self._polygon(draw, zone.polygon, fill=ACTIVITY_ZONE_COLOR, outline=ACTIVITY_ZONE_COLOR[:3])

@@ -212,6 +212,7 @@ class SocialNavEnv(gym.Env):
             people_positions=self.crowd.positions.copy(), people_velocities=self.crowd.velocities.copy(),
             people_headings=self.crowd.headings.copy(), people_active=self.crowd.active.copy(),
             waypoint_index=self._waypoint, people_disturbance=self.crowd.disturbance.copy(),
+            people_attending=self.crowd.attending,
         )
 
     def _queue_positions(self) -> list[np.ndarray]:

@@ -22,6 +22,8 @@ class WorldState:
         waypoint_index: Index of the tour waypoint the robot is heading for.
         people_disturbance: (P,) velocity change the robot forced on each person in the step that led
             here [m/s] (``Crowd.disturbance``; empty when not simulated).
+        people_attending: (P,) bool: people in the scene and not walking out of it (``Crowd.attending``);
+            an activity zone exists while its person attends. None: the same as ``people_active``.
     """
 
     time: float
@@ -33,6 +35,12 @@ class WorldState:
     people_active: np.ndarray
     waypoint_index: int = 0
     people_disturbance: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    people_attending: np.ndarray | None = None
+
+    @property
+    def attending(self) -> np.ndarray:
+        """(P,) bool: :attr:`people_attending`, or :attr:`people_active` where it is not given."""
+        return self.people_active if self.people_attending is None else self.people_attending
 
     @property
     def robot_xy(self) -> np.ndarray:

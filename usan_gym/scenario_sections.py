@@ -432,6 +432,12 @@ class PeopleConfig(ScenarioModel):
     queue_service_time: NonNegativeRange = Range(3.0, 5.0)
     """How long the queue head is served before leaving [s] (a robot joins in about 7 s: the queue
     advances once or twice during an approach)."""
+    visit_time: NonNegativeRange | None = None
+    """How long each spectator and machine user stays at their spot before they finish and walk away
+    through the room as a social-force walker, leaving the scene at its far side [s], one draw per
+    person at reset (gallery visits of 20-60 s are typical); null (the default) keeps them the whole
+    episode. Off by default: the study's scenes, and the drives the context CNN was trained on, are
+    those without it. A person who walks away no longer has an activity zone."""
     social_force: SocialForceConfig = Field(default_factory=SocialForceConfig)
     """Walker dynamics."""
     reactions: ReactionConfig = Field(default_factory=ReactionConfig)

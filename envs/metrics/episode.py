@@ -37,7 +37,8 @@ class EpisodeMetrics:
       ``layout.obstacle_segments()``) - robot_radius.
     - ``intimate_space_time`` / ``personal_space_time`` [s]: time with the min body-surface distance
       < 0.45 m / < 1.2 m (personal includes intimate); ``*_fraction`` = that time / elapsed time.
-    - ``activity_zone_time`` [s]: time with the robot centre inside the zone of a person still active.
+    - ``activity_zone_time`` [s]: time with the robot centre inside the zone of a person still attending
+      (active and not walking away: ``WorldState.attending``).
     - ``right_side_ratio``: right-of-centre time / passing-phase time (see :meth:`CorridorSides.step`);
       without any passing-phase step, right-of-centre time / time inside corridors.
     - ``passing_margin`` [m]: min over the people passed in a corridor (the step a person falls behind the
@@ -121,14 +122,14 @@ class EpisodeMetrics:
         return math.sqrt(d2) - self._sum_radius
 
     def _in_activity_zone(self, state: WorldState, x: float, y: float) -> bool:
-        """Robot centre inside the activity zone of a person who is still active."""
+        """Robot centre inside the activity zone of a person who still attends (``WorldState.attending``)."""
         if self._zones.count == 0:
             return False
         xmin, ymin, xmax, ymax = self._zone_bbox
         if x < xmin or x > xmax or y < ymin or y > ymax:
             return False
         inside = self._zones.contains(x, y)
-        return bool((inside & state.people_active[self._zone_person]).any())
+        return bool((inside & state.attending[self._zone_person]).any())
 
     def _in_o_space(self, x: float, y: float) -> bool:
         """Robot centre inside some group's O-space: ``(x - c_x)^2 + (y - c_y)^2 < r_o^2``."""

@@ -42,6 +42,9 @@ ROBOT_HOLDS_TAIL: float = 0.6
 #: squeezed by a corridor's walls press into a robot standing in its way).
 ROBOT_GAP: float = 0.05
 
+#: Behaviours of the people who attend an object and may finish and walk away (``people.visit_time``).
+VISITOR_BEHAVIOURS: tuple[str, ...] = ("spectator", "machine_user")
+
 #: Motion modes of a person (walking modes last, so ``mode >= MODE_WALK`` selects social-force walkers).
 MODE_STAND, MODE_QUEUE, MODE_WALK, MODE_LEAVE = 0, 1, 2, 3
 
@@ -140,6 +143,7 @@ class Crowd:
         self._face_service_points(np.nonzero(self._mode == MODE_QUEUE)[0])
         self._reactions = Reactions(layout, config, self.robot_radius, self._anchor, self._obstacles)
         self._init_newcomers(people)
+        self._init_visits(people)
 
     # ------------------------------------------------------------------------------------ set-up
 
@@ -200,6 +204,56 @@ class Crowd:
         self._has_newcomers = bool(np.isfinite(self._arrives_at).any())
         self.active[np.isfinite(self._arrives_at)] = False
 
+    def _init_visits(self, people: list[PersonSpec]) -> None:
+        """Each standing spectator and machine user's leaving time (``people.visit_time``; never when unset).
+
+        One uniform draw per visitor, in layout order, after the queues' service times; none at all when
+        ``visit_time`` is unset, so the episode's random stream is the same as without the feature.
+        """
+        self._leaves_at = np.full(self._n, np.inf)
+        span = self.config.visit_time
+        visitors = np.flatnonzero(np.array([p.behaviour in VISITOR_BEHAVIOURS for p in people], dtype=bool)
+                                  & (self._mode == MODE_STAND)) if self._n else np.zeros(0, dtype=np.int64)
+        self._has_visits = span is not None and len(visitors) > 0
+        if not self._has_visits:
+            return
+        self._leaves_at[visitors] = self.rng.uniform(span.lo, span.hi, len(visitors))
+        # the way out: straight back from what they attend (their heading's opposite without a target)
+        boxes = self.layout.boxes
+        away = np.array([self._anchor[i] - np.asarray(boxes[people[i].attends].center[:2], dtype=np.float64)
+                         if people[i].attends is not None else -np.array([np.cos(self.headings[i]),
+                                                                           np.sin(self.headings[i])])
+                         for i in visitors], dtype=np.float64).reshape(-1, 2)
+        self._leave_away = np.zeros((self._n, 2))
+        self._leave_away[visitors] = away / np.maximum(np.hypot(away[:, 0], away[:, 1]), 1e-12)[:, None]
+
+    def _finish_visits(self) -> None:
+        """Visitors whose time is up walk away: a leaver with :func:`leave_waypoints` straight into the room.
+
+        ``leave_waypoints`` picks the freer of the two perpendiculars to the axis it gets; given the axis
+        perpendicular to the way out, those are away from the attended object and towards it (blocked by
+        the object), so the visitor steps back from it and crosses the room to its far side, where it
+        leaves the scene (:meth:`_advance_waypoints`).
+        """
+        if not self._has_visits:
+            return
+        due = np.flatnonzero((self._leaves_at <= self.time) & self.active & (self._mode == MODE_STAND))
+        for i in due:  # rare events (once per visitor and episode)
+            away = self._leave_away[i]
+            exit_path = leave_waypoints(self._anchor[i], np.array([away[1], -away[0]]), self.layout.bounds,
+                                        self._leave_obstacles)
+            self._mode[i] = MODE_LEAVE
+            self._waypoints[i, :2] = as_complex(np.ascontiguousarray(exit_path))
+            self._wp_count[i], self._wp_index[i] = 2, 0
+            self._leave_clock[i] = 0.0
+            self._zv[i] = 0.0
+            self._leaves_at[i] = np.inf
+
+    @property
+    def attending(self) -> np.ndarray:
+        """(P,) bool: people in the scene who are not walking out of it (an activity zone needs its person there)."""
+        return self.active & (self._mode != MODE_LEAVE)
+
     def _assign_slots(self, q: QueueState) -> None:
         """Give the remaining members of ``q`` their slots, head first."""
         if q.members:
@@ -224,7 +278,8 @@ class Crowd:
     def step(self, robot_xy: np.ndarray, robot_velocity_xy: np.ndarray) -> None:
         """Advance everyone by ``dt``.
 
-        Order: queue service (heads may leave), social-force walkers (headings follow their velocity
+        Order: queue service (heads may leave), visitors whose visit is over set off
+        (``people.visit_time``), social-force walkers (headings follow their velocity
         above :data:`HEADING_MIN_SPEED`), queue members walking up (facing the service point), standing
         people's reactions to the robot (:mod:`.reactions`: stepping back, making room), sway of
         standing people (one (P, 2) normal draw per step).
@@ -237,6 +292,7 @@ class Crowd:
         self.disturbance = np.zeros(self._n)
         for q in self._queues:
             self._serve(q)
+        self._finish_visits()
         robot = np.asarray(robot_xy, dtype=np.float64)[:2]
         self._start_arrivals(robot)
         self._step_walkers(complex(*robot), complex(*np.asarray(robot_velocity_xy)[:2]))

@@ -146,7 +146,8 @@ class Reactions:
         move += np.where(back[:, None], homeward, 0.0)
         new = self._clamp_to_spot(pos + move)
         ok = self._clear_of_boxes(new) | ~retreat
-        new = np.where(ok[:, None], new, pos)
+        # only people at their spot react: one who has finished and walks away keeps its walker position
+        new = np.where((ok & active[idx])[:, None], new, pos)
         changed = np.any(new != pos, axis=1)
         anchor[idx] = new
         return idx[changed], (new[changed] - pos[changed]) / dt

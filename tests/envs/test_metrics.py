@@ -335,6 +335,20 @@ def test_activity_zone_time_and_inactive_owner():
     assert "o_space_intrusion_time" not in out and "right_side_ratio" not in out
 
 
+def test_a_visitor_walking_away_has_no_activity_zone():
+    zone = np.array([[1.0, -0.5], [2.0, -0.5], [2.0, 0.5], [1.0, 0.5]])
+    art = Box("artwork", (3.0, 0.0, 1.0), (0.1, 1.0, 1.0))
+    layout = make_layout([(2.5, 3.0)], boxes=[art], activity_zones=[ActivityZone(0, 0, zone)])
+    m = EpisodeMetrics(layout, R_ROBOT, R_PERSON, DT)
+    people = [(2.5, 3.0)]
+    m.reset(make_state((0.0, 0.0, 0.0), 0.0, people))
+    state = make_state((1.5, 0.0, 0.0), 0.5, people)
+    assert m.update(state)["activity_zone"] == 1.0
+    state.people_attending = np.array([False])  # still in the scene, but walking out of it
+    assert state.people_active.all() and not state.attending.any()
+    assert m.update(state)["activity_zone"] == 0.0
+
+
 def test_o_space_and_join_group_errors():
     members = [(0.0, 0.9), (-0.9, 0.0), (0.0, -0.9)]
     group = GroupSpec(np.array([0.0, 0.0]), 0.9, [0, 1, 2], 0.5, np.array([1.0, 0.0, math.pi]))

@@ -10,7 +10,7 @@ import pytest
 from usan_gym.envs.layout import Box, GroupSpec, Layout, PersonSpec, QueueSpec
 from usan_gym.envs.people import MODE_LEAVE, Crowd, pair_repulsion
 from usan_gym.envs.people.crowd import ROBOT_GAP
-from usan_gym.scenario import PeopleConfig, Range, ReactionConfig, ScenarioError, scenario_from_mapping
+from usan_gym.scenario import PeopleConfig, Range, ReactionConfig, ScenarioError, load_scenario, scenario_from_mapping
 
 DT = 0.1
 FAR_ROBOT = np.array([-100.0, -100.0])
@@ -481,11 +481,67 @@ def test_queue_members_wait_for_a_robot_in_their_way(queue_yield):
         assert min(gaps) < 0.0
 
 
+def test_visitors_finish_and_walk_away_into_the_room():
+    cfg = PeopleConfig(sway_std=0.0, visit_time=Range(1.0, 2.0))
+    layout = standing_layout()
+    crowd = Crowd(layout, cfg, np.random.default_rng(0), DT)
+    visitors, others = [0, 4], [1, 2, 3]
+    art = np.array([5.0, 4.0])
+    start = crowd.positions.copy()
+    run(crowd, 5)  # before the earliest leaving time: everyone attends
+    assert crowd.attending.all() and np.array_equal(crowd.positions, start)
+    far, inside_box = np.zeros(2), []
+    for _ in range(150):
+        crowd.step(FAR_ROBOT, STILL)
+        here = crowd.active[visitors]
+        far = np.maximum(far, np.where(here, np.linalg.norm(crowd.positions[visitors] - art, axis=1), 0.0))
+        inside_box.append(bool(np.any(np.abs(crowd.positions[visitors][here] - art) < [0.5, 0.025])))
+    # they walked away from the artwork (the room is 9 m deep below it) and left the scene
+    assert np.all(far > np.linalg.norm(start[visitors] - art, axis=1) + 3.0)
+    assert not crowd.active[visitors].any() and not crowd.attending[visitors].any()
+    assert not any(inside_box)
+    # the group and the static person stay: only spectators and machine users finish a visit
+    assert crowd.active[others].all() and crowd.attending[others].all()
+    assert np.allclose(crowd.positions[others], start[others])
+
+
+def test_without_visit_time_visitors_stay_and_draw_nothing():
+    layout = standing_layout()
+    rng_a, rng_b = np.random.default_rng(4), np.random.default_rng(4)
+    crowd = Crowd(layout, PeopleConfig(sway_std=0.0), rng_a, DT)
+    Crowd(standing_layout(), PeopleConfig(sway_std=0.0, visit_time=Range(5.0, 9.0)), rng_b, DT)
+    assert rng_a.random() != rng_b.random()  # the feature draws its times at reset ...
+    rng_c = np.random.default_rng(4)
+    Crowd(standing_layout(), PeopleConfig(sway_std=0.0), rng_c, DT)
+    assert rng_c.random() == np.random.default_rng(4).random()  # ... and without it nothing is drawn
+    run(crowd, 300)
+    assert crowd.attending.all() and crowd.active.all()
+
+
+def test_a_visitor_stepped_back_still_walks_away():
+    # leaving while stepped back from the robot: the reaction must not pull the walker back to its spot
+    cfg = PeopleConfig(sway_std=0.0, visit_time=Range(1.5, 1.5))
+    crowd = Crowd(standing_layout(), cfg, np.random.default_rng(0), DT)
+    robot, v = np.array([4.0, 0.8]), np.array([0.0, 0.3])
+    for _ in range(10):  # closing in on the spectator at (4, 2): she steps back
+        robot = robot + v * DT
+        crowd.step(robot, v)
+    run(crowd, 60)
+    assert not crowd.attending[0]
+    assert not crowd.active[0] or np.linalg.norm(crowd.positions[0] - [4.0, 2.0]) > 1.0
+
+
 def test_reaction_fields_are_validated():
     with pytest.raises(ScenarioError, match="notice_distance"):
         scenario_from_mapping({"people": {"reactions": {"notice_distance": -1.0}}}, "bad.yaml")
     with pytest.raises(ScenarioError, match="make_rooom"):
         scenario_from_mapping({"people": {"reactions": {"make_rooom": True}}}, "bad.yaml")
+    with pytest.raises(ScenarioError, match=r"bad.yaml.*'people.visit_time'.*greater than or equal to 0"):
+        scenario_from_mapping({"people": {"visit_time": [-1.0, 5.0]}}, "bad.yaml")
+    with pytest.raises(ScenarioError, match=r"'people.visit_time'.*inverted"):
+        scenario_from_mapping({"people": {"visit_time": [9.0, 5.0]}}, "bad.yaml")
+    assert load_scenario("art_gallery", {"people": {"visit_time": 30}}).people.visit_time == Range(30.0, 30.0)
+    assert load_scenario("art_gallery").people.visit_time is None
 
 
 def _queue_with_newcomer(arrives_at: float = 1.0) -> Layout:
@@ -614,3 +670,24 @@ def test_a_group_making_room_counts_its_members_starting_and_stopping():
     assert np.all(totals[[0, 3, 4]] == 0.0)  # ... nobody else moved
     # the member that moves most walks at make_room_speed, then slows for the last bit and stops: 2 x speed
     assert moved.max() == pytest.approx(2.0 * cfg.reactions.make_room_speed)
+
+
+def test_the_env_passes_who_attends_to_the_metrics_and_the_picture():
+    import gymnasium as gym
+
+    import usan_gym  # noqa: F401  (registers the envs)
+
+    env = gym.make("usan/ArtGallery-v0", observe=["scan", "goal"], render_mode="rgb_array",
+                   scenario_overrides={"people": {"visit_time": [0.5, 0.5]}})
+    try:
+        env.reset(seed=3)
+        u = env.unwrapped
+        visitors = np.flatnonzero([p.behaviour == "spectator" for p in u.layout.people])
+        assert len(visitors) and u.state.attending[visitors].all()
+        for _ in range(10):
+            env.step(np.zeros(2, dtype=np.float32))
+        assert not u.state.attending[visitors].any()
+        assert u.state.people_active[visitors].all()  # walking out, still in the scene
+        assert env.render().shape[2] == 3
+    finally:
+        env.close()
