@@ -318,13 +318,21 @@ def test_inactive_people_are_ignored():
     assert m.running()["min_person_distance"] == pytest.approx(0.49)
 
 
-def test_activity_zone_time_and_inactive_owner():
+ZONE_PEOPLE = [(2.5, 3.0)]
+
+
+def zone_metrics() -> EpisodeMetrics:
+    """Metrics of a spectator at (2.5, 3) with the activity zone x 1-2 m, y -0.5-0.5 m; reset at the origin."""
     zone = np.array([[1.0, -0.5], [2.0, -0.5], [2.0, 0.5], [1.0, 0.5]])
     art = Box("artwork", (3.0, 0.0, 1.0), (0.1, 1.0, 1.0))
-    layout = make_layout([(2.5, 3.0)], boxes=[art], activity_zones=[ActivityZone(0, 0, zone)])
+    layout = make_layout(ZONE_PEOPLE, boxes=[art], activity_zones=[ActivityZone(0, 0, zone)])
     m = EpisodeMetrics(layout, R_ROBOT, R_PERSON, DT)
-    people = [(2.5, 3.0)]
-    m.reset(make_state((0.0, 0.0, 0.0), 0.0, people))
+    m.reset(make_state((0.0, 0.0, 0.0), 0.0, ZONE_PEOPLE))
+    return m
+
+
+def test_activity_zone_time_and_inactive_owner():
+    m, people = zone_metrics(), ZONE_PEOPLE
     xs = (0.5, 1.2, 1.5, 1.8, 2.2)
     flags = [m.update(make_state((x, 0.0, 0.0), 0.5, people))["activity_zone"] for x in xs]
     assert flags == [0.0, 1.0, 1.0, 1.0, 0.0]
@@ -336,13 +344,8 @@ def test_activity_zone_time_and_inactive_owner():
 
 
 def test_a_visitor_walking_away_has_no_activity_zone():
-    zone = np.array([[1.0, -0.5], [2.0, -0.5], [2.0, 0.5], [1.0, 0.5]])
-    art = Box("artwork", (3.0, 0.0, 1.0), (0.1, 1.0, 1.0))
-    layout = make_layout([(2.5, 3.0)], boxes=[art], activity_zones=[ActivityZone(0, 0, zone)])
-    m = EpisodeMetrics(layout, R_ROBOT, R_PERSON, DT)
-    people = [(2.5, 3.0)]
-    m.reset(make_state((0.0, 0.0, 0.0), 0.0, people))
-    state = make_state((1.5, 0.0, 0.0), 0.5, people)
+    m = zone_metrics()
+    state = make_state((1.5, 0.0, 0.0), 0.5, ZONE_PEOPLE)
     assert m.update(state)["activity_zone"] == 1.0
     state.people_attending = np.array([False])  # still in the scene, but walking out of it
     assert state.people_active.all() and not state.attending.any()
