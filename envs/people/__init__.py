@@ -9,8 +9,9 @@ Behaviours (:data:`usan_gym.envs.layout.BEHAVIOURS`):
   other people, obstacle boxes and the robot (:func:`driving_acceleration`, :func:`pair_repulsion`,
   :func:`obstacle_repulsion`). They visit their waypoints in turn and, with ``people.walkers_loop``,
   start the round again after the last one (else they stand there).
-* ``spectator`` / ``machine_user`` stand facing the attended box, ``o_formation`` members stand facing
-  the group centre, ``static`` people keep their heading. Standing people sway:
+* ``spectator`` / ``machine_user`` stand facing the attended box (with ``people.visit_time`` until their
+  visit is over: then they walk straight away from it across the room and leave the scene),
+  ``o_formation`` members stand facing the group centre, ``static`` people keep their heading. Standing people sway:
   ``position = anchor + N(0, sway_std)`` drawn afresh every step (the sway does not accumulate), with
   a reported velocity of zero.
 * ``queue`` members wait at slots ``service_point + k * spacing * axis`` (k = 0 is the head). The head

@@ -13,7 +13,7 @@ from usan_gym.envs.planar import PlanarSection
 from usan_gym.scenario import PeopleConfig, RobotConfig
 
 from .forces import ObstacleField, as_complex, driving_acceleration, obstacle_repulsion, pair_repulsion
-from .queues import QueueState, leave_waypoints
+from .queues import QueueState, exit_waypoints, leave_waypoints
 from .reactions import Reactions, steps_towards_robot
 
 #: The robot's body radius the walkers keep clear of when no scenario gives one: the schema's default [m].
@@ -110,7 +110,8 @@ class Crowd:
         Args:
             layout: The episode's layout (people, boxes, groups, queues, bounds).
             config: People parameters (radius, sway, service times, social force).
-            rng: The episode's generator (service times and sway); nothing else draws randomness.
+            rng: The episode's generator (service times, visit lengths with ``visit_time`` and sway); nothing
+                else draws randomness.
             dt: Control period [s].
             robot_radius: The robot's body radius [m] (the scenario's ``robot.radius``): walkers are
                 repelled from its surface.
@@ -211,37 +212,39 @@ class Crowd:
         ``visit_time`` is unset, so the episode's random stream is the same as without the feature.
         """
         self._leaves_at = np.full(self._n, np.inf)
+        self._leave_away = np.zeros((self._n, 2))
         span = self.config.visit_time
-        visitors = np.flatnonzero(np.array([p.behaviour in VISITOR_BEHAVIOURS for p in people], dtype=bool)
-                                  & (self._mode == MODE_STAND)) if self._n else np.zeros(0, dtype=np.int64)
+        is_visitor = np.array([p.behaviour in VISITOR_BEHAVIOURS for p in people], dtype=bool).reshape(self._n)
+        visitors = np.flatnonzero(is_visitor & (self._mode == MODE_STAND))
         self._has_visits = span is not None and len(visitors) > 0
         if not self._has_visits:
             return
-        self._leaves_at[visitors] = self.rng.uniform(span.lo, span.hi, len(visitors))
+        # like Range.sample: a fixed length (lo == hi) draws nothing
+        self._leaves_at[visitors] = span.lo if span.lo == span.hi else self.rng.uniform(span.lo, span.hi,
+                                                                                          len(visitors))
         # the way out: straight back from what they attend (their heading's opposite without a target)
         boxes = self.layout.boxes
         away = np.array([self._anchor[i] - np.asarray(boxes[people[i].attends].center[:2], dtype=np.float64)
                          if people[i].attends is not None else -np.array([np.cos(self.headings[i]),
                                                                            np.sin(self.headings[i])])
                          for i in visitors], dtype=np.float64).reshape(-1, 2)
-        self._leave_away = np.zeros((self._n, 2))
         self._leave_away[visitors] = away / np.maximum(np.hypot(away[:, 0], away[:, 1]), 1e-12)[:, None]
 
     def _finish_visits(self) -> None:
-        """Visitors whose time is up walk away: a leaver with :func:`leave_waypoints` straight into the room.
+        """Visitors whose time is up walk away: leavers with :func:`.queues.exit_waypoints` straight back.
 
-        ``leave_waypoints`` picks the freer of the two perpendiculars to the axis it gets; given the axis
-        perpendicular to the way out, those are away from the attended object and towards it (blocked by
-        the object), so the visitor steps back from it and crosses the room to its far side, where it
-        leaves the scene (:meth:`_advance_waypoints`).
+        The way out leads straight away from the attended object (from the person's heading without one)
+        across the room to its far side, where the visitor leaves the scene (:meth:`_advance_waypoints`).
+        A visitor stepping back from the robot stops doing so of its own accord: its reaction velocity is
+        cleared, so setting off is not counted as a disturbance.
         """
         if not self._has_visits:
             return
         due = np.flatnonzero((self._leaves_at <= self.time) & self.active & (self._mode == MODE_STAND))
         for i in due:  # rare events (once per visitor and episode)
-            away = self._leave_away[i]
-            exit_path = leave_waypoints(self._anchor[i], np.array([away[1], -away[0]]), self.layout.bounds,
-                                        self._leave_obstacles)
+            exit_path = exit_waypoints(self._anchor[i], self._leave_away[i][None, :], self.layout.bounds,
+                                       self._leave_obstacles)
+            self._reaction_velocity[i] = 0.0
             self._mode[i] = MODE_LEAVE
             self._waypoints[i, :2] = as_complex(np.ascontiguousarray(exit_path))
             self._wp_count[i], self._wp_index[i] = 2, 0

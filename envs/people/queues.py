@@ -80,11 +80,21 @@ def leave_waypoints(head: np.ndarray, axis: np.ndarray, bounds: Bounds,
         obstacles: The cross-section of the boxes people bump into (None: the bounds only).
     """
     perp = np.array([-axis[1], axis[0]])
-    sides = np.array([perp, -perp])
-    free = np.array([ray_exit_distance(head, d, bounds) for d in sides])
+    return exit_waypoints(head, np.array([perp, -perp]), bounds, obstacles)
+
+
+def exit_waypoints(start: np.ndarray, directions: np.ndarray, bounds: Bounds,
+                   obstacles: PlanarSection | None = None) -> np.ndarray:
+    """Waypoints (2, 2) out of the room from ``start`` along the freest of ``directions`` (D, 2) (unit).
+
+    The free run of a direction ends where its ray leaves the bounds or meets an obstacle's footprint; the
+    final point lies :data:`LEAVE_MARGIN` short of that end and the first one at most :data:`LEAVE_SIDESTEP`
+    out (both at ``start`` when there is no room).
+    """
+    free = np.array([ray_exit_distance(start, d, bounds) for d in directions])
     if obstacles is not None:
-        free = np.minimum(free, obstacles.cast(head, sides, 0.0))  # a miss reads NO_HIT = inf
+        free = np.minimum(free, obstacles.cast(start, directions, 0.0))  # a miss reads NO_HIT = inf
     side = int(np.argmax(free))
     t_far = max(float(free[side]) - LEAVE_MARGIN, 0.0)
     t_side = min(LEAVE_SIDESTEP, t_far)
-    return head[None, :] + np.array([[t_side], [t_far]]) * sides[side][None, :]
+    return start[None, :] + np.array([[t_side], [t_far]]) * directions[side][None, :]

@@ -514,21 +514,32 @@ def test_without_visit_time_visitors_stay_and_draw_nothing():
     rng_c = np.random.default_rng(4)
     Crowd(standing_layout(), PeopleConfig(sway_std=0.0), rng_c, DT)
     assert rng_c.random() == np.random.default_rng(4).random()  # ... and without it nothing is drawn
+    rng_d = np.random.default_rng(4)
+    Crowd(standing_layout(), PeopleConfig(sway_std=0.0, visit_time=Range(5.0, 5.0)), rng_d, DT)
+    assert rng_d.random() == np.random.default_rng(4).random()  # a fixed length draws nothing either
     run(crowd, 300)
     assert crowd.attending.all() and crowd.active.all()
 
 
 def test_a_visitor_stepped_back_still_walks_away():
-    # leaving while stepped back from the robot: the reaction must not pull the walker back to its spot
+    # she leaves while stepped back from a robot that stays beside her: the reaction must not pull the
+    # walker back to her spot
     cfg = PeopleConfig(sway_std=0.0, visit_time=Range(1.5, 1.5))
     crowd = Crowd(standing_layout(), cfg, np.random.default_rng(0), DT)
-    robot, v = np.array([4.0, 0.8]), np.array([0.0, 0.3])
-    for _ in range(10):  # closing in on the spectator at (4, 2): she steps back
+    home = np.array([4.0, 2.0])
+    robot, v = np.array([5.0, 2.0]), np.array([-0.3, 0.0])
+    for _ in range(10):  # closing in from her side: she steps back (to -x)
         robot = robot + v * DT
         crowd.step(robot, v)
-    run(crowd, 60)
-    assert not crowd.attending[0]
-    assert not crowd.active[0] or np.linalg.norm(crowd.positions[0] - [4.0, 2.0]) > 1.0
+    for _ in range(4):  # the robot stands by her, within return_distance: she stays stepped back
+        crowd.step(robot, STILL)
+    assert crowd.attending[0] and np.linalg.norm(crowd.positions[0] - home) > 0.1
+    far = 0.0
+    for _ in range(60):
+        crowd.step(robot, STILL)
+        if crowd.active[0]:
+            far = max(far, float(np.linalg.norm(crowd.positions[0] - home)))
+    assert far > 1.5  # she walked away (straight back from the artwork, towards -y)
 
 
 def test_reaction_fields_are_validated():

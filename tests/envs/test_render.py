@@ -225,6 +225,11 @@ def test_o_space_and_activity_zone_follow_the_metrics(layout: Layout, renderer: 
     assert pixel(img, renderer, zone)[0] > pixel(img, renderer, zone)[2]  # orange tint
     state.people_active[0] = False  # the spectator left: the metrics drop the zone, so does the picture
     assert pixel(renderer.render(state), renderer, zone) == pixel(renderer.background, renderer, zone)
+    state.people_active[0] = True  # in the scene but walking out of it (people.visit_time): no zone either,
+    state.people_attending = np.zeros(len(state.people_active), dtype=bool)  # only her personal space's tint
+    without_zones = TopDownRenderer(Layout(**{**layout.__dict__, "activity_zones": []}), ROBOT_R, PERSON_R)
+    assert pixel(renderer.render(state), renderer, zone) == pixel(without_zones.render(state), without_zones, zone)
+    assert pixel(renderer.render(state), renderer, zone) != pixel(img, renderer, zone)
 
 
 def test_renders_differ_only_where_things_moved(layout: Layout) -> None:
