@@ -164,3 +164,19 @@ def test_train_as_a_fresh_process_with_the_progress_bar(tmp_path: Path) -> None:
     assert record["training"]["timesteps"] == 256 and record["training"]["vec_env"] == "DummyVecEnv"
     assert record["evaluation"]["episodes"] == 1 and "image" not in record["observe"]  # --no-image
     assert f"- command: `{command}`" in (out / "tiny.md").read_text()
+
+
+def test_set_builds_nested_scenario_overrides() -> None:
+    from usan_gym.cli.common import scenario_overrides
+
+    got = scenario_overrides(["people.visit_time=[5, 20]", "people.sway_std=0", "layout.walkers=3"])
+    assert got == {"people": {"visit_time": [5, 20], "sway_std": 0}, "layout": {"walkers": 3}}
+    assert scenario_overrides([]) == {} and scenario_overrides(None) == {}
+    for bad, words in (("people.visit_time", "KEY=VALUE"), ("people..x=1", "KEY=VALUE"), ("=3", "KEY=VALUE"),
+                       ("people.visit_time=[5, 20", "not YAML")):
+        with pytest.raises(ValueError, match=words):
+            scenario_overrides([bad])
+    with pytest.raises(ValueError, match="set to a value by another"):
+        scenario_overrides(["people=1", "people.sway_std=0"])
+    with pytest.raises(ValueError, match="fields inside it"):
+        scenario_overrides(["people.sway_std=0", "people={}"])

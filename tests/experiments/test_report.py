@@ -166,3 +166,48 @@ def test_the_claim_table_gives_each_context_a_verdict_from_its_own_measure() -> 
     assert "## The claim, per context" in report_markdown(report)
     assert claim_verdict(None, True) == "no difference shown"
     assert claim_verdict({"mean_difference": 1.0, "p_value": 0.2, "pairs": 3}, True) == "no difference shown"
+
+
+VISITS = {"people": {"visit_time": [0.5, 1.0]}}
+
+
+def test_a_scene_variant_runs_with_its_overrides_and_guards_its_folder(tmp_path: Path) -> None:
+    out = tmp_path / "variant"
+    result = run_study(["usan/ArtGallery-v0"], ["random"], 1, 40, out, workers=1, show_progress=False,
+                       reference="random", scenario_overrides=VISITS)
+    assert result.ran == 1
+    assert json.loads((out / "scenario_overrides.json").read_text()) == VISITS
+    assert result.report["config"]["scenario_overrides"] == VISITS
+    md = (out / "report.md").read_text()
+    assert 'Scene variant: scenario overrides `{"people": {"visit_time": [0.5, 1.0]}}`' in md
+    again = run_study(["usan/ArtGallery-v0"], ["random"], 1, 40, out, workers=1, show_progress=False,
+                      reference="random", scenario_overrides=VISITS)
+    assert again.ran == 0  # the same variant resumes
+    for other in (None, {"people": {"visit_time": [2.0, 3.0]}}):  # the registered scenes or another variant: refused
+        with pytest.raises(ValueError, match="holds episodes run with scenario overrides"):
+            run_study(["usan/ArtGallery-v0"], ["random"], 1, 40, out, workers=1, show_progress=False,
+                      reference="random", scenario_overrides=other)
+
+
+def test_scene_variants_are_checked_before_anything_runs(tmp_path: Path) -> None:
+    out = tmp_path / "never"
+    with pytest.raises(ValueError, match=r"people.visit_time.*inverted"):
+        run_study([ENV], ["random"], 1, 40, out, workers=1, show_progress=False,
+                  scenario_overrides={"people": {"visit_time": [3.0, 1.0]}})
+    with pytest.raises(ValueError, match="built from several scenarios"):
+        run_study(["usan/MixedContext-v0"], ["random"], 1, 40, out, workers=1, show_progress=False,
+                  scenario_overrides=VISITS)
+    assert not out.exists()
+
+
+def test_jobs_carry_their_overrides_to_the_env_they_run_in() -> None:
+    from usan_gym.experiments.jobs import _env_and_agent, overrides_key
+
+    key = overrides_key(VISITS)
+    assert key == overrides_key({"people": {"visit_time": [0.5, 1.0]}}) and overrides_key(None) == ""
+    assert all(job.scenario_overrides == key for job in missing_jobs([ENV], ["random"], [1, 2], [], key))
+    variant, _ = _env_and_agent(ENV, "random", key)
+    plain, _ = _env_and_agent(ENV, "random")
+    assert variant is not plain
+    assert variant.unwrapped.scenario.people.visit_time.hi == 1.0
+    assert plain.unwrapped.scenario.people.visit_time is None

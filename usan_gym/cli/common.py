@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import argparse
+from typing import Any
+
+import yaml
+
 import usan_gym
 from usan_gym.experiments.runner import AGENT_FACTORIES, DEFAULT_AGENTS
 from usan_gym.registration import CLAIM_SCENARIOS, SCENARIOS
@@ -46,3 +51,41 @@ def agent_names(value: str | None) -> list[str]:
     if unknown:
         raise ValueError(f"unknown agent(s) {unknown}; available: {sorted(AGENT_FACTORIES)}")
     return agents
+
+
+#: Help text of ``--set`` (the subcommands that take scenario overrides).
+SET_HELP = ("override a scenario field for every env, KEY=VALUE with a dotted KEY and a YAML VALUE, e.g. "
+            "--set 'people.visit_time=[5, 20]' (repeatable; validated like the scenario files)")
+
+
+def add_set_argument(parser: argparse.ArgumentParser) -> None:
+    """Add the repeatable ``--set KEY=VALUE`` scenario override to a subcommand."""
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help=SET_HELP)
+
+
+def scenario_overrides(items: list[str] | None) -> dict[str, Any]:
+    """The nested mapping of ``--set`` items: ``people.visit_time=[5, 20]`` -> ``{"people": {"visit_time": [5, 20]}}``.
+
+    Raises:
+        ValueError: For an item without ``=``, an empty key part, a VALUE that is not YAML, or two items
+            where one key is inside the other's value (``people=...`` and ``people.sway_std=...``).
+    """
+    result: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, text = item.partition("=")
+        parts = key.strip().split(".")
+        if not sep or not all(p.strip() for p in parts):
+            raise ValueError(f"--set needs KEY=VALUE with a dotted KEY (e.g. people.visit_time=[5, 20]), got {item!r}")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError as err:
+            raise ValueError(f"--set {key}: the value {text!r} is not YAML ({err})") from err
+        node = result
+        for part in parts[:-1]:
+            node = node.setdefault(part.strip(), {})
+            if not isinstance(node, dict):
+                raise ValueError(f"--set {key}: {part.strip()!r} is set to a value by another --set")
+        if parts[-1].strip() in node and isinstance(node[parts[-1].strip()], dict):
+            raise ValueError(f"--set {key}: fields inside it are set by another --set")
+        node[parts[-1].strip()] = value
+    return result

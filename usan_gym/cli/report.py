@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from usan_gym.cli.common import agent_names, context_env_ids
+from usan_gym.cli.common import add_set_argument, agent_names, context_env_ids, scenario_overrides
 from usan_gym.experiments.report import REFERENCE_AGENT, run_study
 from usan_gym.seeds import EVALUATION
 
@@ -15,7 +15,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     agents = agent_names(args.agents)
     ids = context_env_ids(args.envs)
     result = run_study(ids, agents, args.episodes, args.seed, Path(args.out), workers=args.workers,
-                       backend=args.backend, show_progress=True, reference=args.reference)
+                       backend=args.backend, show_progress=True, reference=args.reference,
+                       scenario_overrides=scenario_overrides(args.overrides))
     print(f"ran {result.ran} episodes ({len(result.records)} in the study)")
     for path in result.files:
         print(f"wrote {path}")
@@ -37,4 +38,5 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     rep.add_argument("--workers", type=int, default=2, help="worker processes (local) or CPUs (ray)")
     rep.add_argument("--backend", choices=["local", "ray"], default="local")
     rep.add_argument("--reference", default=REFERENCE_AGENT, help="agent the others are compared with, paired")
+    add_set_argument(rep)
     rep.set_defaults(func=cmd_report)

@@ -8,15 +8,19 @@ from pathlib import Path
 import gymnasium as gym
 from tqdm import tqdm
 
-from usan_gym.cli.common import env_ids
+from usan_gym.cli.common import add_set_argument, env_ids, scenario_overrides
+from usan_gym.experiments.jobs import check_overrides
 from usan_gym.experiments.runner import make_agent, run_episode, write_run
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Run episodes of one agent and write metrics.json and animations."""
     records = []
-    for env_id in env_ids(args.env):
-        env = gym.make(env_id, render_mode="rgb_array" if not args.no_video else None)
+    ids, overrides = env_ids(args.env), scenario_overrides(args.overrides)
+    check_overrides(ids, overrides)
+    extra = {"scenario_overrides": overrides} if overrides else {}
+    for env_id in ids:
+        env = gym.make(env_id, render_mode="rgb_array" if not args.no_video else None, **extra)
         try:
             agent = make_agent(args.agent, env, args.seed)
             for k in tqdm(range(args.episodes), desc=f"{env_id} {args.agent}", unit="ep"):
@@ -45,5 +49,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     run.add_argument("--out", default="runs/latest", help="output folder")
     run.add_argument("--video-format", choices=["gif", "mp4"], default="gif")
     run.add_argument("--no-video", action="store_true", help="metrics only")
+    add_set_argument(run)
     run.set_defaults(func=cmd_run)
 

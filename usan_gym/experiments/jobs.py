@@ -7,42 +7,77 @@ and seed. The Ray backend (:mod:`usan_gym.experiments.ray_backend`) runs the sam
 
 from __future__ import annotations
 
+import json
 import multiprocessing as mp
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import gymnasium as gym
 
 from usan_gym.agent import Agent
 from usan_gym.experiments.runner import EpisodeRecord, make_agent, run_episode
+from usan_gym.registration import CLAIM_SCENARIOS, SCENARIOS
+from usan_gym.scenario import load_scenario
+
+
+def overrides_key(overrides: Mapping[str, Any] | None) -> str:
+    """Scenario overrides as canonical JSON ("" for none): what a :class:`Job` carries to its worker."""
+    return json.dumps(overrides, sort_keys=True) if overrides else ""
+
+
+def check_overrides(env_ids: Sequence[str], overrides: Mapping[str, Any] | None) -> None:
+    """Validate scenario overrides against every env's scenario before anything runs.
+
+    Raises:
+        ValueError: For an env built from several scenarios (no single scenario to override) or a bad
+            value (the :class:`usan_gym.scenario.ScenarioError` names the field).
+    """
+    if not overrides:
+        return
+    names = {**SCENARIOS, **CLAIM_SCENARIOS}
+    composite = [e for e in env_ids if e not in names]
+    if composite:
+        raise ValueError(f"scenario overrides apply to single-scenario envs; {composite} are built from several "
+                         f"scenarios (single-scenario envs: {sorted(names)})")
+    for env_id in env_ids:
+        load_scenario(names[env_id], overrides)
+
 
 
 @dataclass(frozen=True)
 class Job:
-    """One episode to run."""
+    """One episode to run.
+
+    ``scenario_overrides`` is :func:`overrides_key` of a nested mapping merged into the env's scenario
+    (``gym.make(env_id, scenario_overrides=...)``, e.g. ``{"people": {"visit_time": [5, 20]}}``); "" runs
+    the registered scenario.
+    """
 
     env_id: str
     agent: str
     seed: int
     keep_view: bool = False
     keep_trace: bool = False
+    scenario_overrides: str = ""
 
 
-_CACHE: dict[tuple[str, str], tuple[gym.Env, Agent]] = {}
+_CACHE: dict[tuple[str, str, str], tuple[gym.Env, Agent]] = {}
 
 
-def _env_and_agent(env_id: str, agent_name: str) -> tuple[gym.Env, Agent]:
-    """One env and agent per (env, agent) and process, reused across episodes (agents reset per episode)."""
-    key = (env_id, agent_name)
+def _env_and_agent(env_id: str, agent_name: str, overrides: str = "") -> tuple[gym.Env, Agent]:
+    """One env and agent per (env, agent, overrides) and process, reused across episodes (agents reset per episode)."""
+    key = (env_id, agent_name, overrides)
     if key not in _CACHE:
-        env = gym.make(env_id, render_mode="rgb_array")
+        extra = {"scenario_overrides": json.loads(overrides)} if overrides else {}
+        env = gym.make(env_id, render_mode="rgb_array", **extra)
         _CACHE[key] = (env, make_agent(agent_name, env, seed=0))
     return _CACHE[key]
 
 
 def run_job(job: Job) -> EpisodeRecord:
     """Run one episode (in whatever process this is called)."""
-    env, agent = _env_and_agent(job.env_id, job.agent)
+    env, agent = _env_and_agent(job.env_id, job.agent, job.scenario_overrides)
     agent.seed(job.seed)
     record = run_episode(env, agent, job.env_id, job.agent, job.seed, final_view=job.keep_view)
     if not job.keep_trace:

@@ -16,7 +16,7 @@ import json
 import math
 import os
 import zlib
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from usan_gym.experiments.jobs import Job, iter_local
+from usan_gym.experiments.jobs import Job, check_overrides, iter_local, overrides_key
 from usan_gym.experiments.plots import plot_outcome_bars, plot_violation_bars
 from usan_gym.experiments.ray_backend import run_ray
 from usan_gym.experiments.runner import EpisodeRecord, applies
@@ -146,10 +146,34 @@ def write_episodes(records: Sequence[EpisodeRecord], path: Path) -> Path:
 
 
 def missing_jobs(env_ids: Sequence[str], agents: Sequence[str], seeds: Sequence[int],
-                 done: Iterable[EpisodeRecord]) -> list[Job]:
-    """The (env, agent, seed) jobs of the study that ``done`` does not hold yet, in a fixed order."""
+                 done: Iterable[EpisodeRecord], scenario_overrides: str = "") -> list[Job]:
+    """The (env, agent, seed) jobs of the study that ``done`` does not hold yet, in a fixed order.
+
+    ``scenario_overrides`` (:func:`usan_gym.experiments.jobs.overrides_key`) goes to every job.
+    """
     have = {(r.env_id, r.agent, r.seed) for r in done}
-    return [Job(e, a, s) for e in env_ids for a in agents for s in seeds if (e, a, s) not in have and applies(a, e)]
+    return [Job(e, a, s, scenario_overrides=scenario_overrides) for e in env_ids for a in agents for s in seeds
+            if (e, a, s) not in have and applies(a, e)]
+
+
+#: The file of a study folder that records the scenario overrides its episodes ran with.
+OVERRIDES_FILE = "scenario_overrides.json"
+
+
+def _claim_overrides(out: Path, key: str, resuming: bool) -> None:
+    """Record the folder's scenario overrides, or refuse to resume a folder whose episodes ran with others.
+
+    A folder without the file holds episodes of the registered scenarios (as every study before overrides).
+    """
+    path = out / OVERRIDES_FILE
+    had = json.loads(path.read_text()) if path.exists() else {}
+    if resuming and overrides_key(had) != key:
+        raise ValueError(f"{out} holds episodes run with scenario overrides {had or 'none'}, not "
+                         f"{json.loads(key) if key else 'none'}: use another --out folder")
+    if key:
+        path.write_text(json.dumps(json.loads(key), indent=2, sort_keys=True) + "\n")
+    elif path.exists():  # a fresh study of the registered scenes in a folder a variant's episodes were removed from
+        path.unlink()
 
 
 def _batches(jobs: Sequence[Job], workers: int, backend: str, chunk: int) -> Iterator[list[EpisodeRecord]]:
@@ -176,7 +200,7 @@ def _batches(jobs: Sequence[Job], workers: int, backend: str, chunk: int) -> Ite
 
 def run_study(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed: int, out: Path,
               workers: int = 2, backend: str = "local", show_progress: bool = True,
-              reference: str = REFERENCE_AGENT) -> StudyResult:
+              reference: str = REFERENCE_AGENT, scenario_overrides: Mapping[str, Any] | None = None) -> StudyResult:
     """Run (or resume) the study and write ``episodes.csv``, ``report.json``, ``report.md`` and plots into ``out``.
 
     Args:
@@ -190,16 +214,25 @@ def run_study(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed
         backend: "local" or "ray".
         show_progress: tqdm progress bar over the episodes still to run.
         reference: The agent every other agent is compared with, episode by episode.
+        scenario_overrides: Nested mapping merged into every env's scenario (a scene variant, e.g.
+            ``{"people": {"visit_time": [5, 20]}}``); recorded in ``scenario_overrides.json``, the report's
+            config and ``report.md``. A folder is resumed only with the overrides its episodes ran with.
+
+    Raises:
+        ValueError: For no episodes, an unknown backend, bad overrides or overrides other than the folder's.
     """
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     if backend not in BACKENDS:  # before anything is written
         raise ValueError(f"unknown backend {backend!r} {BACKENDS}")
+    check_overrides(env_ids, scenario_overrides)
+    key = overrides_key(scenario_overrides)
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "episodes.csv"
+    _claim_overrides(out, key, resuming=csv_path.exists())
     seeds = list(range(seed, seed + episodes))
     records = read_episodes(csv_path)
-    todo = missing_jobs(env_ids, agents, seeds, records)
+    todo = missing_jobs(env_ids, agents, seeds, records, key)
     chunk = max(4, 4 * workers)
     with tqdm(total=len(todo), desc="study episodes", unit="ep", disable=not show_progress) as bar:
         for batch in _batches(todo, workers, backend, chunk):
@@ -209,7 +242,7 @@ def run_study(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed
     wanted = {(e, a, s) for e in env_ids for a in agents for s in seeds}
     used = [r for r in read_episodes(csv_path) if (r.env_id, r.agent, r.seed) in wanted]
     config = {"envs": list(env_ids), "agents": list(agents), "episodes": episodes, "seed": seed, "backend": backend,
-              "reference": reference}
+              "reference": reference, "scenario_overrides": json.loads(key) if key else {}}
     report = build_report(used, config)
     files = [csv_path, *write_report(report, out)]
     return StudyResult(used, report, files, ran=len(todo))
@@ -454,6 +487,9 @@ def report_markdown(report: dict[str, Any]) -> str:
              f"{cfg['episodes']} episodes per (env, agent), seeds {seeds}; agents {', '.join(cfg['agents'])}.",
              "Rates: 95 % Wilson intervals. Metrics: mean [95 % bootstrap interval] over the episodes where they "
              "apply.", ""]
+    if cfg.get("scenario_overrides"):
+        lines[3:3] = [f"Scene variant: scenario overrides `{json.dumps(cfg['scenario_overrides'], sort_keys=True)}` "
+                      "in every env."]
     lines += summary_section(report)
     lines += _claim_section(report, cfg.get("reference", REFERENCE_AGENT))
     lines.append("## Per env")
