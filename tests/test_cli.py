@@ -180,3 +180,16 @@ def test_set_builds_nested_scenario_overrides() -> None:
         scenario_overrides(["people=1", "people.sway_std=0"])
     with pytest.raises(ValueError, match="fields inside it"):
         scenario_overrides(["people.sway_std=0", "people={}"])
+
+
+def test_set_reaches_evaluate_and_run_and_bad_values_are_named(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    args = ["--envs", "usan/ArtGallery-v0", "--agents", "random", "--episodes", "1", "--workers", "1",
+            "--set", "people.visit_time=[0.5, 1]", "--json", "--out", ""]
+    assert main(["evaluate", *args]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["config"]["scenario_overrides"] == {"people": {"visit_time": [0.5, 1]}}
+    bad = ["--set", "people.visit_time=[3, 1]", "--no-video", "--out", str(tmp_path)]
+    assert main(["run", "--env", "usan/ArtGallery-v0", *bad]) == 2
+    assert "'people.visit_time'" in capsys.readouterr().err and not any(tmp_path.iterdir())
+    assert main(["run", "--env", "usan/ArtGallery-v0", "--set", "people.visit_time", "--no-video"]) == 2
+    assert "KEY=VALUE" in capsys.readouterr().err

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from usan_gym.cli.common import agent_names, context_env_ids
+from usan_gym.cli.common import add_set_argument, agent_names, context_env_ids, scenario_overrides
 from usan_gym.experiments.evaluate import evaluate, format_table
 from usan_gym.experiments.reward_audit import AUDIT_AGENTS, markdown_table, reward_audit, write_audit
 from usan_gym.seeds import EVALUATION
@@ -20,7 +20,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else None
     ids = context_env_ids(args.envs)
     result = evaluate(ids, agents, args.episodes, args.seed, out, workers=args.workers,
-                      backend=args.backend, show_progress=not args.json)
+                      backend=args.backend, show_progress=not args.json,
+                      scenario_overrides=scenario_overrides(args.overrides))
     if args.json:
         print(json.dumps(result.summary, indent=2))
         return 0
@@ -66,6 +67,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ev.add_argument("--workers", type=int, default=2, help="worker processes of the local backend")
     ev.add_argument("--backend", choices=["local", "ray"], default="local")
     ev.add_argument("--json", action="store_true", help="print summary.json instead of the table")
+    add_set_argument(ev)
     ev.set_defaults(func=cmd_evaluate)
 
     ra = subparsers.add_parser("reward-audit", help="returns of standing still, driving at the goal and USAN per env")

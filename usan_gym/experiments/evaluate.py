@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from usan_gym.experiments.jobs import Job, run_local
+from usan_gym.experiments.jobs import Job, check_overrides, overrides_key, run_local
 from usan_gym.experiments.plots import MAX_TRAJECTORY_PANELS, plot_timelines, plot_trajectories
 from usan_gym.experiments.ray_backend import run_ray
 from usan_gym.experiments.runner import EpisodeRecord, applies
@@ -110,7 +110,8 @@ def markdown_table(summary: dict[str, Any]) -> str:
 
 def evaluate(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed: int, out: Path | None,
              workers: int = 1, backend: str = "local", show_progress: bool = True,
-             trace_env: str = "usan/MultiContext-v0") -> EvaluationResult:
+             trace_env: str = "usan/MultiContext-v0",
+             scenario_overrides: Mapping[str, Any] | None = None) -> EvaluationResult:
     """Run the evaluation and write its files (when ``out`` is given).
 
     Args:
@@ -123,10 +124,14 @@ def evaluate(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed:
         backend: "local" (processes) or "ray".
         show_progress: tqdm progress bar.
         trace_env: The env whose first episode records the agents' decision traces for the timeline plot.
+        scenario_overrides: Nested mapping merged into every env's scenario (a scene variant), validated
+            before anything runs and recorded in ``summary.json``'s config.
     """
+    check_overrides(env_ids, scenario_overrides)
+    key = overrides_key(scenario_overrides)
     # One scene picture per (env, seed) shown in the trajectory figures: the first agent's.
     jobs = [Job(e, a, seed + k, keep_view=(a == agents[0] and k < MAX_TRAJECTORY_PANELS),
-                keep_trace=(k == 0 and e == trace_env))
+                keep_trace=(k == 0 and e == trace_env), scenario_overrides=key)
             for e in env_ids for a in agents for k in range(episodes) if applies(a, e)]
     progress = (lambda it: tqdm(it, total=len(jobs), desc="episodes", unit="ep")) if show_progress else None
     if backend == "local":
@@ -137,7 +142,7 @@ def evaluate(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed:
     else:
         raise ValueError(f"unknown backend {backend!r} (local, ray)")
     config = {"envs": list(env_ids), "agents": list(agents), "episodes": episodes, "seed": seed,
-              "backend": backend, "wall_workers": workers}
+              "backend": backend, "wall_workers": workers, "scenario_overrides": json.loads(key) if key else {}}
     summary = summarize(records, config)
     result = EvaluationResult(records, summary)
     if out is not None:
