@@ -180,6 +180,8 @@ def test_set_builds_nested_scenario_overrides() -> None:
         scenario_overrides(["people=1", "people.sway_std=0"])
     with pytest.raises(ValueError, match="fields inside it"):
         scenario_overrides(["people.sway_std=0", "people={}"])
+    with pytest.raises(ValueError, match="set twice"):
+        scenario_overrides(["people.sway_std=0", "people.sway_std=0.1"])
 
 
 def test_set_reaches_evaluate_and_run_and_bad_values_are_named(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
@@ -193,3 +195,10 @@ def test_set_reaches_evaluate_and_run_and_bad_values_are_named(tmp_path: Path, c
     assert "'people.visit_time'" in capsys.readouterr().err and not any(tmp_path.iterdir())
     assert main(["run", "--env", "usan/ArtGallery-v0", "--set", "people.visit_time", "--no-video"]) == 2
     assert "KEY=VALUE" in capsys.readouterr().err
+    good = ["--set", "people.visit_time=[0.5, 1]", "--agent", "random", "--no-video", "--out", str(tmp_path)]
+    assert main(["run", "--env", "usan/ArtGallery-v0", *good]) == 0
+    run = json.loads((tmp_path / "metrics.json").read_text())
+    assert run["scenario_overrides"] == {"people": {"visit_time": [0.5, 1]}}
+    from usan_gym.experiments.jobs import _CACHE, overrides_key
+
+    assert ("usan/ArtGallery-v0", "random", overrides_key(run["scenario_overrides"])) in _CACHE  # evaluate's episode

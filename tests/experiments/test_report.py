@@ -183,6 +183,9 @@ def test_a_scene_variant_runs_with_its_overrides_and_guards_its_folder(tmp_path:
     again = run_study(["usan/ArtGallery-v0"], ["random"], 1, 40, out, workers=1, show_progress=False,
                       reference="random", scenario_overrides=VISITS)
     assert again.ran == 0  # the same variant resumes
+    from usan_gym.experiments.jobs import _CACHE, overrides_key
+
+    assert ("usan/ArtGallery-v0", "random", overrides_key(VISITS)) in _CACHE  # the episode ran in the variant
     for other in (None, {"people": {"visit_time": [2.0, 3.0]}}):  # the registered scenes or another variant: refused
         with pytest.raises(ValueError, match="holds episodes run with scenario overrides"):
             run_study(["usan/ArtGallery-v0"], ["random"], 1, 40, out, workers=1, show_progress=False,
@@ -194,20 +197,39 @@ def test_scene_variants_are_checked_before_anything_runs(tmp_path: Path) -> None
     with pytest.raises(ValueError, match=r"people.visit_time.*inverted"):
         run_study([ENV], ["random"], 1, 40, out, workers=1, show_progress=False,
                   scenario_overrides={"people": {"visit_time": [3.0, 1.0]}})
-    with pytest.raises(ValueError, match="built from several scenarios"):
+    with pytest.raises(ValueError, match=r"hallway.yaml.*'people.visit_time'.*inverted"):  # its first scenario
         run_study(["usan/MixedContext-v0"], ["random"], 1, 40, out, workers=1, show_progress=False,
-                  scenario_overrides=VISITS)
+                  scenario_overrides={"people": {"visit_time": [3.0, 1.0]}})
     assert not out.exists()
+    from usan_gym.experiments.jobs import check_overrides
+
+    check_overrides(["usan/MixedContext-v0"], VISITS)  # valid for all six of its scenarios
+    with pytest.raises(ValueError, match="no scenario known"):
+        check_overrides(["usan/Nowhere-v0"], VISITS)
+    check_overrides(["usan/Nowhere-v0"], {"people": {}})  # an empty override changes nothing: nothing to check
 
 
 def test_jobs_carry_their_overrides_to_the_env_they_run_in() -> None:
     from usan_gym.experiments.jobs import _env_and_agent, overrides_key
 
     key = overrides_key(VISITS)
-    assert key == overrides_key({"people": {"visit_time": [0.5, 1.0]}}) and overrides_key(None) == ""
+    assert key == overrides_key({"people": {"visit_time": [0.5, 1.0]}, "layout": {}}) and overrides_key(None) == ""
+    assert overrides_key({"people": {"reactions": {}}}) == ""
     assert all(job.scenario_overrides == key for job in missing_jobs([ENV], ["random"], [1, 2], [], key))
     variant, _ = _env_and_agent(ENV, "random", key)
     plain, _ = _env_and_agent(ENV, "random")
     assert variant is not plain
     assert variant.unwrapped.scenario.people.visit_time.hi == 1.0
     assert plain.unwrapped.scenario.people.visit_time is None
+
+
+def test_an_evaluation_folder_records_its_variant_for_a_study_resumed_there(tmp_path: Path) -> None:
+    from usan_gym.experiments.evaluate import evaluate
+
+    evaluate(["usan/ArtGallery-v0"], ["random"], 1, 40, tmp_path, show_progress=False, scenario_overrides=VISITS)
+    assert json.loads((tmp_path / "scenario_overrides.json").read_text()) == VISITS
+    with pytest.raises(ValueError, match="holds episodes run with scenario overrides"):
+        run_study(["usan/ArtGallery-v0"], ["random"], 1, 40, tmp_path, workers=1, show_progress=False,
+                  reference="random")
+    evaluate(["usan/ArtGallery-v0"], ["random"], 1, 40, tmp_path, show_progress=False)  # the registered scenes
+    assert not (tmp_path / "scenario_overrides.json").exists()

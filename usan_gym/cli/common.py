@@ -67,8 +67,8 @@ def scenario_overrides(items: list[str] | None) -> dict[str, Any]:
     """The nested mapping of ``--set`` items: ``people.visit_time=[5, 20]`` -> ``{"people": {"visit_time": [5, 20]}}``.
 
     Raises:
-        ValueError: For an item without ``=``, an empty key part, a VALUE that is not YAML, or two items
-            where one key is inside the other's value (``people=...`` and ``people.sway_std=...``).
+        ValueError: For an item without ``=``, an empty key part, a VALUE that is not YAML, a key set twice,
+            or two items where one key is inside the other's value (``people=...`` and ``people.sway_std=...``).
     """
     result: dict[str, Any] = {}
     for item in items or []:
@@ -85,7 +85,9 @@ def scenario_overrides(items: list[str] | None) -> dict[str, Any]:
             node = node.setdefault(part.strip(), {})
             if not isinstance(node, dict):
                 raise ValueError(f"--set {key}: {part.strip()!r} is set to a value by another --set")
-        if parts[-1].strip() in node and isinstance(node[parts[-1].strip()], dict):
-            raise ValueError(f"--set {key}: fields inside it are set by another --set")
-        node[parts[-1].strip()] = value
+        leaf = parts[-1].strip()
+        if leaf in node:
+            words = "fields inside it are set" if isinstance(node[leaf], dict) else "it is set twice"
+            raise ValueError(f"--set {key}: {words} by another --set")
+        node[leaf] = value
     return result

@@ -29,7 +29,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             fps = env.metadata["render_fps"]
         finally:
             env.close()
-    paths = write_run(records, Path(args.out), fps, video_format=args.video_format)
+    paths = write_run(records, Path(args.out), fps, video_format=args.video_format, scenario_overrides=overrides)
     for r in records:
         m = r.metrics
         print(f"{r.env_id:24s} {r.agent:8s} seed {r.seed:4d}  {r.outcome:18s} steps {r.steps:4d}  "

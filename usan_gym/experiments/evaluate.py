@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from usan_gym.experiments.jobs import Job, check_overrides, overrides_key, run_local
+from usan_gym.experiments.jobs import Job, check_overrides, claim_overrides, overrides_key, run_local
 from usan_gym.experiments.plots import MAX_TRAJECTORY_PANELS, plot_timelines, plot_trajectories
 from usan_gym.experiments.ray_backend import run_ray
 from usan_gym.experiments.runner import EpisodeRecord, applies
@@ -147,6 +147,7 @@ def evaluate(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed:
     result = EvaluationResult(records, summary)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
+        claim_overrides(out, key, resuming=False)  # a study resumed from this folder must not mix scenes
         result.files.append(write_csv(records, out / "episodes.csv"))
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
         result.files.append(out / "summary.json")

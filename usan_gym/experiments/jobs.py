@@ -1,8 +1,9 @@
-"""Episodes as jobs: one (env id, agent, seed) each, run in this process or in a pool of worker processes.
+"""Episodes as jobs: one (env id, agent, seed[, scenario overrides]) each, run here or in worker processes.
 
 Every agent meets the same episode seeds, so each comparison is paired (same layout, same people).
-Results do not depend on the number of workers: each episode is a pure function of env id, agent
-and seed. The Ray backend (:mod:`usan_gym.experiments.ray_backend`) runs the same :func:`run_job`.
+Results do not depend on the number of workers: each episode is a pure function of env id, agent,
+seed and scenario overrides. The Ray backend (:mod:`usan_gym.experiments.ray_backend`) runs the same
+:func:`run_job`.
 """
 
 from __future__ import annotations
@@ -11,38 +12,89 @@ import json
 import multiprocessing as mp
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 
 from usan_gym.agent import Agent
+from usan_gym.envs.mixed import MIXED_SCENARIOS
 from usan_gym.experiments.runner import EpisodeRecord, make_agent, run_episode
-from usan_gym.registration import CLAIM_SCENARIOS, SCENARIOS
+from usan_gym.registration import CLAIM_SCENARIOS, COMPOSITE, SCENARIOS
 from usan_gym.scenario import load_scenario
+
+#: The file of an output folder that records the scenario overrides its episodes ran with.
+OVERRIDES_FILE = "scenario_overrides.json"
+
+
+def _pruned(node: Any) -> Any:
+    """``node`` without empty mappings (an override ``{"people": {}}`` changes nothing)."""
+    if not isinstance(node, Mapping):
+        return node
+    kept = {k: _pruned(v) for k, v in node.items()}
+    return {k: v for k, v in kept.items() if not (isinstance(v, Mapping) and not v)}
 
 
 def overrides_key(overrides: Mapping[str, Any] | None) -> str:
-    """Scenario overrides as canonical JSON ("" for none): what a :class:`Job` carries to its worker."""
-    return json.dumps(overrides, sort_keys=True) if overrides else ""
+    """Scenario overrides as canonical JSON ("" for none): what a :class:`Job` carries to its worker.
+
+    Keys are sorted and empty mappings dropped; values are kept as given, so ``[5, 20]`` and ``[5.0, 20.0]``
+    are different keys (a folder is then not resumed with the other: strict, never mixed).
+    """
+    pruned = _pruned(overrides or {})
+    return json.dumps(pruned, sort_keys=True) if pruned else ""
+
+
+def _scenario_names(env_id: str) -> tuple[str, ...]:
+    """The shipped scenarios an env id is built from (one, or the mixed-context env's six).
+
+    Raises:
+        ValueError: For an id that is neither.
+    """
+    single = {**SCENARIOS, **CLAIM_SCENARIOS}
+    if env_id in single:
+        return (single[env_id],)
+    if env_id in COMPOSITE:
+        return MIXED_SCENARIOS
+    raise ValueError(f"no scenario known for env {env_id!r} (known: {sorted(single) + sorted(COMPOSITE)})")
 
 
 def check_overrides(env_ids: Sequence[str], overrides: Mapping[str, Any] | None) -> None:
-    """Validate scenario overrides against every env's scenario before anything runs.
+    """Validate scenario overrides against every scenario of every env before anything runs.
 
     Raises:
-        ValueError: For an env built from several scenarios (no single scenario to override) or a bad
-            value (the :class:`usan_gym.scenario.ScenarioError` names the field).
+        ValueError: For an unknown env or a bad value (the :class:`usan_gym.scenario.ScenarioError` names the
+            field and the scenario file).
     """
-    if not overrides:
+    if not overrides_key(overrides):
         return
-    names = {**SCENARIOS, **CLAIM_SCENARIOS}
-    composite = [e for e in env_ids if e not in names]
-    if composite:
-        raise ValueError(f"scenario overrides apply to single-scenario envs; {composite} are built from several "
-                         f"scenarios (single-scenario envs: {sorted(names)})")
     for env_id in env_ids:
-        load_scenario(names[env_id], overrides)
+        for name in _scenario_names(env_id):
+            load_scenario(name, overrides)
 
+
+def claim_overrides(out: Path, key: str, resuming: bool) -> None:
+    """Record an output folder's scenario overrides (:data:`OVERRIDES_FILE`), or refuse to mix scenes.
+
+    A folder without the file holds episodes of the registered scenarios (every output before overrides).
+
+    Args:
+        out: The output folder (exists).
+        key: :func:`overrides_key` of this run's overrides.
+        resuming: Whether this run adds to episodes already in the folder.
+
+    Raises:
+        ValueError: When resuming a folder whose episodes ran with other overrides.
+    """
+    path = out / OVERRIDES_FILE
+    had = json.loads(path.read_text()) if path.exists() else {}
+    if resuming and overrides_key(had) != key:
+        raise ValueError(f"{out} holds episodes run with scenario overrides {had or 'none'}, not "
+                         f"{json.loads(key) if key else 'none'}: use another --out folder")
+    if key:
+        path.write_text(json.dumps(json.loads(key), indent=2, sort_keys=True) + "\n")
+    elif path.exists():  # this run's episodes are of the registered scenes
+        path.unlink()
 
 
 @dataclass(frozen=True)
@@ -66,7 +118,7 @@ _CACHE: dict[tuple[str, str, str], tuple[gym.Env, Agent]] = {}
 
 
 def _env_and_agent(env_id: str, agent_name: str, overrides: str = "") -> tuple[gym.Env, Agent]:
-    """One env and agent per (env, agent, overrides) and process, reused across episodes (agents reset per episode)."""
+    """One env and agent per (env, agent, overrides key) and process, reused across episodes (agents reset)."""
     key = (env_id, agent_name, overrides)
     if key not in _CACHE:
         extra = {"scenario_overrides": json.loads(overrides)} if overrides else {}

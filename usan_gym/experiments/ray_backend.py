@@ -1,9 +1,10 @@
 """The Ray backend of ``usan-gym evaluate --backend ray``: episodes sharded over Ray workers.
 
 Each :class:`usan_gym.experiments.jobs.Job` becomes one Ray task calling
-:func:`usan_gym.experiments.jobs.run_job`, so a row is the same pure function of (env id, agent, seed)
-as in the local backend and the results equal the local backend's for the same jobs (apart from the
-``wall_*`` timings). Ray worker processes are reused, so each keeps its (env, agent) cache across the episodes it runs.
+:func:`usan_gym.experiments.jobs.run_job`, so a row is the same pure function of (env id, agent, seed,
+scenario overrides) as in the local backend and the results equal the local backend's for the same jobs
+(apart from the ``wall_*`` timings). Ray worker processes are reused, so each keeps its (env, agent,
+overrides) cache across the episodes it runs.
 
 Where Ray runs: an already initialized Ray is used as is; else ``RAY_ADDRESS`` (e.g.
 ``ray://head:10001`` or ``auto``) connects to an existing cluster, whose nodes must have usan-gym

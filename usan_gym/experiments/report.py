@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from usan_gym.experiments.jobs import Job, check_overrides, iter_local, overrides_key
+from usan_gym.experiments.jobs import Job, check_overrides, claim_overrides, iter_local, overrides_key
 from usan_gym.experiments.plots import plot_outcome_bars, plot_violation_bars
 from usan_gym.experiments.ray_backend import run_ray
 from usan_gym.experiments.runner import EpisodeRecord, applies
@@ -146,34 +146,14 @@ def write_episodes(records: Sequence[EpisodeRecord], path: Path) -> Path:
 
 
 def missing_jobs(env_ids: Sequence[str], agents: Sequence[str], seeds: Sequence[int],
-                 done: Iterable[EpisodeRecord], scenario_overrides: str = "") -> list[Job]:
+                 done: Iterable[EpisodeRecord], key: str = "") -> list[Job]:
     """The (env, agent, seed) jobs of the study that ``done`` does not hold yet, in a fixed order.
 
-    ``scenario_overrides`` (:func:`usan_gym.experiments.jobs.overrides_key`) goes to every job.
+    ``key`` (:func:`usan_gym.experiments.jobs.overrides_key` of the scenario overrides) goes to every job.
     """
     have = {(r.env_id, r.agent, r.seed) for r in done}
-    return [Job(e, a, s, scenario_overrides=scenario_overrides) for e in env_ids for a in agents for s in seeds
+    return [Job(e, a, s, scenario_overrides=key) for e in env_ids for a in agents for s in seeds
             if (e, a, s) not in have and applies(a, e)]
-
-
-#: The file of a study folder that records the scenario overrides its episodes ran with.
-OVERRIDES_FILE = "scenario_overrides.json"
-
-
-def _claim_overrides(out: Path, key: str, resuming: bool) -> None:
-    """Record the folder's scenario overrides, or refuse to resume a folder whose episodes ran with others.
-
-    A folder without the file holds episodes of the registered scenarios (as every study before overrides).
-    """
-    path = out / OVERRIDES_FILE
-    had = json.loads(path.read_text()) if path.exists() else {}
-    if resuming and overrides_key(had) != key:
-        raise ValueError(f"{out} holds episodes run with scenario overrides {had or 'none'}, not "
-                         f"{json.loads(key) if key else 'none'}: use another --out folder")
-    if key:
-        path.write_text(json.dumps(json.loads(key), indent=2, sort_keys=True) + "\n")
-    elif path.exists():  # a fresh study of the registered scenes in a folder a variant's episodes were removed from
-        path.unlink()
 
 
 def _batches(jobs: Sequence[Job], workers: int, backend: str, chunk: int) -> Iterator[list[EpisodeRecord]]:
@@ -229,7 +209,7 @@ def run_study(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed
     key = overrides_key(scenario_overrides)
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "episodes.csv"
-    _claim_overrides(out, key, resuming=csv_path.exists())
+    claim_overrides(out, key, resuming=csv_path.exists())
     seeds = list(range(seed, seed + episodes))
     records = read_episodes(csv_path)
     todo = missing_jobs(env_ids, agents, seeds, records, key)

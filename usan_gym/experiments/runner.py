@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -212,12 +212,19 @@ def run_episode(env: gym.Env, agent: Agent, env_id: str, agent_name: str, seed: 
                          frames, trace, np.asarray(path), view, time.perf_counter() - started, terms)
 
 
-def write_run(records: list[EpisodeRecord], out: Path, fps: float, video_format: str = "gif") -> list[Path]:
-    """Write ``metrics.json`` and one animation per recorded episode into ``out``; return the paths."""
+def write_run(records: list[EpisodeRecord], out: Path, fps: float, video_format: str = "gif",
+              scenario_overrides: Mapping[str, Any] | None = None) -> list[Path]:
+    """Write ``metrics.json`` and one animation per recorded episode into ``out``; return the paths.
+
+    ``scenario_overrides`` (the scene variant the episodes ran in, if any) is recorded in ``metrics.json``.
+    """
     out.mkdir(parents=True, exist_ok=True)
     written = []
     metrics_path = out / "metrics.json"
-    metrics_path.write_text(json.dumps({"episodes": [r.to_json() for r in records]}, indent=2))
+    content: dict[str, Any] = {"episodes": [r.to_json() for r in records]}
+    if scenario_overrides:
+        content["scenario_overrides"] = dict(scenario_overrides)
+    metrics_path.write_text(json.dumps(content, indent=2))
     written.append(metrics_path)
     for r in records:
         if r.frames:
