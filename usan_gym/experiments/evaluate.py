@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from usan_gym.experiments.jobs import Job, check_overrides, claim_overrides, overrides_key, run_local
+from usan_gym.experiments.jobs import Job, check_overrides, claim_overrides, overrides_of, run_local
 from usan_gym.experiments.plots import MAX_TRAJECTORY_PANELS, plot_timelines, plot_trajectories
 from usan_gym.experiments.ray_backend import run_ray
 from usan_gym.experiments.runner import EpisodeRecord, applies
@@ -127,8 +127,7 @@ def evaluate(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed:
         scenario_overrides: Nested mapping merged into every env's scenario (a scene variant), validated
             before anything runs and recorded in ``summary.json``'s config.
     """
-    check_overrides(env_ids, scenario_overrides)
-    key = overrides_key(scenario_overrides)
+    key = check_overrides(env_ids, scenario_overrides)
     # One scene picture per (env, seed) shown in the trajectory figures: the first agent's.
     jobs = [Job(e, a, seed + k, keep_view=(a == agents[0] and k < MAX_TRAJECTORY_PANELS),
                 keep_trace=(k == 0 and e == trace_env), scenario_overrides=key)
@@ -142,7 +141,7 @@ def evaluate(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed:
     else:
         raise ValueError(f"unknown backend {backend!r} (local, ray)")
     config = {"envs": list(env_ids), "agents": list(agents), "episodes": episodes, "seed": seed,
-              "backend": backend, "wall_workers": workers, "scenario_overrides": json.loads(key) if key else {}}
+              "backend": backend, "wall_workers": workers, "scenario_overrides": overrides_of(key)}
     summary = summarize(records, config)
     result = EvaluationResult(records, summary)
     if out is not None:

@@ -45,6 +45,11 @@ def overrides_key(overrides: Mapping[str, Any] | None) -> str:
     return json.dumps(pruned, sort_keys=True) if pruned else ""
 
 
+def overrides_of(key: str) -> dict[str, Any]:
+    """The nested mapping of an :func:`overrides_key` ({} for "")."""
+    return json.loads(key) if key else {}
+
+
 def _scenario_names(env_id: str) -> tuple[str, ...]:
     """The shipped scenarios an env id is built from (one, or the mixed-context env's six).
 
@@ -59,18 +64,22 @@ def _scenario_names(env_id: str) -> tuple[str, ...]:
     raise ValueError(f"no scenario known for env {env_id!r} (known: {sorted(single) + sorted(COMPOSITE)})")
 
 
-def check_overrides(env_ids: Sequence[str], overrides: Mapping[str, Any] | None) -> None:
+def check_overrides(env_ids: Sequence[str], overrides: Mapping[str, Any] | None) -> str:
     """Validate scenario overrides against every scenario of every env before anything runs.
+
+    Returns:
+        Their :func:`overrides_key` ("" for none), what the jobs carry.
 
     Raises:
         ValueError: For an unknown env or a bad value (the :class:`usan_gym.scenario.ScenarioError` names the
             field and the scenario file).
     """
-    if not overrides_key(overrides):
-        return
-    for env_id in env_ids:
-        for name in _scenario_names(env_id):
-            load_scenario(name, overrides)
+    key = overrides_key(overrides)
+    if key:
+        for env_id in env_ids:
+            for name in _scenario_names(env_id):
+                load_scenario(name, overrides)
+    return key
 
 
 def claim_overrides(out: Path, key: str, resuming: bool) -> None:
@@ -90,9 +99,9 @@ def claim_overrides(out: Path, key: str, resuming: bool) -> None:
     had = json.loads(path.read_text()) if path.exists() else {}
     if resuming and overrides_key(had) != key:
         raise ValueError(f"{out} holds episodes run with scenario overrides {had or 'none'}, not "
-                         f"{json.loads(key) if key else 'none'}: use another --out folder")
+                         f"{overrides_of(key) or 'none'}: use another --out folder")
     if key:
-        path.write_text(json.dumps(json.loads(key), indent=2, sort_keys=True) + "\n")
+        path.write_text(json.dumps(overrides_of(key), indent=2, sort_keys=True) + "\n")
     elif path.exists():  # this run's episodes are of the registered scenes
         path.unlink()
 
@@ -121,7 +130,7 @@ def _env_and_agent(env_id: str, agent_name: str, overrides: str = "") -> tuple[g
     """One env and agent per (env, agent, overrides key) and process, reused across episodes (agents reset)."""
     key = (env_id, agent_name, overrides)
     if key not in _CACHE:
-        extra = {"scenario_overrides": json.loads(overrides)} if overrides else {}
+        extra = {"scenario_overrides": overrides_of(overrides)} if overrides else {}
         env = gym.make(env_id, render_mode="rgb_array", **extra)
         _CACHE[key] = (env, make_agent(agent_name, env, seed=0))
     return _CACHE[key]

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from usan_gym.experiments.jobs import Job, check_overrides, claim_overrides, iter_local, overrides_key
+from usan_gym.experiments.jobs import Job, check_overrides, claim_overrides, iter_local, overrides_of
 from usan_gym.experiments.plots import plot_outcome_bars, plot_violation_bars
 from usan_gym.experiments.ray_backend import run_ray
 from usan_gym.experiments.runner import EpisodeRecord, applies
@@ -205,8 +205,7 @@ def run_study(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     if backend not in BACKENDS:  # before anything is written
         raise ValueError(f"unknown backend {backend!r} {BACKENDS}")
-    check_overrides(env_ids, scenario_overrides)
-    key = overrides_key(scenario_overrides)
+    key = check_overrides(env_ids, scenario_overrides)
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "episodes.csv"
     claim_overrides(out, key, resuming=csv_path.exists())
@@ -222,7 +221,7 @@ def run_study(env_ids: Sequence[str], agents: Sequence[str], episodes: int, seed
     wanted = {(e, a, s) for e in env_ids for a in agents for s in seeds}
     used = [r for r in read_episodes(csv_path) if (r.env_id, r.agent, r.seed) in wanted]
     config = {"envs": list(env_ids), "agents": list(agents), "episodes": episodes, "seed": seed, "backend": backend,
-              "reference": reference, "scenario_overrides": json.loads(key) if key else {}}
+              "reference": reference, "scenario_overrides": overrides_of(key)}
     report = build_report(used, config)
     files = [csv_path, *write_report(report, out)]
     return StudyResult(used, report, files, ran=len(todo))
