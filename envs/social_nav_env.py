@@ -92,6 +92,8 @@ class SocialNavEnv(gym.Env):
         self.metrics: EpisodeMetrics | None = None
         self.state: WorldState | None = None
         self.camera_frame: np.ndarray | None = None
+        #: Body id per pixel (H, W) of the last frame, when the observation asked for detections (else None).
+        self.camera_segmentation: np.ndarray | None = None
         self._renderer: TopDownRenderer | None = None
         self._window: display.Window | None = None
         self._path: list[np.ndarray] = []
@@ -307,7 +309,7 @@ class SocialNavEnv(gym.Env):
         want_seg = "detections" in keys
         if "image" in keys or want_seg:
             image, seg = self.world.camera_image(self._pose, segmentation=want_seg)
-            self.camera_frame = image
+            self.camera_frame, self.camera_segmentation = image, seg
             if "image" in keys:
                 obs["image"] = image
             if want_seg:

@@ -10,7 +10,8 @@ import pytest
 
 from usan_gym.cli.context import register
 from usan_gym.datasets.drive_frames import DRIVE_ENVS, DriveFramesConfig, drive_seed, generate_drive_frames
-from usan_gym.datasets.image_store import CLASS_NAMES, load_dataset
+from usan_gym.datasets.image_render import DRIVE_MIN_SHARE, MAX_FOREIGN_FRACTION, shows_region
+from usan_gym.datasets.image_store import CLASS_NAMES, ImageDataset, load_dataset, save_dataset
 from usan_gym.envs.social_nav_env import SocialNavEnv
 from usan_gym.experiments.perception import dwell_time, measure_drive_context
 from usan_gym.seeds import DATA, DEVELOPMENT, EVALUATION
@@ -39,6 +40,33 @@ def test_frames_are_labelled_with_the_region_of_the_robot(frames) -> None:
             assert env.layout.visual_context_at(ds.poses[i, :2]).value == CLASS_NAMES[ds.labels[i]]
     finally:
         env.close()
+
+
+def test_frames_record_what_they_show_of_their_region(frames, tmp_path: Path) -> None:
+    """Each frame's content shares come from its own segmentation buffer and survive a save and load."""
+    ds = frames
+    assert ds.shares.shape == (len(ds), 3) and np.all((ds.shares >= 0) & (ds.shares <= 1))
+    assert ds.manifest["generator_version"] == "drive-3"
+    gallery = np.array([n.endswith("ArtGallery-v0") for n in ds.manifest["sources"]])[ds.sources]
+    assert ds.shares[gallery, 0].max() > DRIVE_MIN_SHARE  # an artwork is in view at some point
+    assert np.all(ds.shares[gallery, 1] == 0)  # and never a vending machine (the gallery has none)
+    back = load_dataset(save_dataset(ds, tmp_path / "d"))
+    assert np.array_equal(back.shares, ds.shares)
+    bad = ImageDataset(ds.images, ds.labels, ds.seeds, ds.poses, ds.sources, ds.manifest, ds.shares[:, :2])
+    with pytest.raises(ValueError, match="shares must be"):
+        load_dataset(save_dataset(bad, tmp_path / "bad"))
+
+
+def test_shows_region_tells_bare_views_from_views_of_the_region() -> None:
+    """A gallery frame without an artwork, or with a machine in view, is bare; a hallway frame with a room's
+    furniture in it too; a frame of the room's own content on DRIVE_MIN_SHARE of the pixels shows it."""
+    k = {c: i for i, c in enumerate(CLASS_NAMES)}
+    labels = np.array([k["art_gallery"], k["art_gallery"], k["art_gallery"], k["hallway"], k["hallway"],
+                       k["other"], k["vending_machine"]])
+    shares = np.array([[0.03, 0, 0], [0.0, 0, 0], [0.05, 0.03, 0], [0, 0, 0], [0, 0, 0.05],
+                       [0, 0, DRIVE_MIN_SHARE], [0, DRIVE_MIN_SHARE / 2, MAX_FOREIGN_FRACTION]])
+    assert shows_region(labels, shares).tolist() == [True, False, False, True, False, True, False]
+    assert not shows_region(labels[:1], shares[:1], min_share=0.05).any()  # the curated 5 % would call it bare
 
 
 def test_drive_worlds_are_data_seeds_never_evaluation_seeds(frames) -> None:
@@ -89,6 +117,10 @@ def test_drive_measurement_scores_raw_and_filtered_labels() -> None:
     assert r["frames"] == 10 and set(r["per_class"]) == {"hallway"}
     assert 0 <= r["accuracy_raw"] <= 1 and 0 <= r["accuracy_filtered"] <= 1
     assert r["changes_per_min"]["truth"] == 0.0 and out["all"]["frames"] == 10
+    views = r["per_view"]
+    assert views["shows_region"]["frames"] + views["bare"]["frames"] == 10
+    assert views["bare"]["frames"] == 0  # a hallway frame shows no room's content: it shows its region
+    assert views["shows_region"]["filtered"] == r["accuracy_filtered"] and views["bare"]["raw"] is None
     assert out["seeds"] == [500000, 500000] and out["seeds"][0] in DEVELOPMENT and out["cnn_filter_ms"] > 0
     with pytest.raises(ValueError, match="evaluation seed"):
         measure_drive_context(("usan/Hallway-v0",), ("goal_seeker",), episodes=1, seed=EVALUATION.start)

@@ -273,15 +273,21 @@ def _eval_drive(args: argparse.Namespace) -> int:
 
 # ----------------------------------------------------------------------------- output
 def format_drive_table(result: dict[str, Any]) -> str:
-    """Per env: frames, accuracy raw / filtered, label changes per minute raw / filtered / truth."""
+    """Per env: frames, accuracy raw / filtered, label changes per minute raw / filtered / truth, bare views.
+
+    The last two columns: the share of frames that show nothing of their region and the filtered accuracy
+    on them (``per_view``).
+    """
     lines = [f"drives: {', '.join(result['drivers'])}, {result['episodes']} episode(s) each, seeds "
              f"{result['seeds'][0]}-{result['seeds'][1]}",
              f"{'env':24s} {'frames':>6s} {'acc raw':>8s} {'filtered':>8s} {'chg/min raw':>11s} {'filtered':>8s} "
-             f"{'truth':>6s}"]
+             f"{'truth':>6s} {'bare':>5s} {'filt.':>6s}"]
     for name, r in [*result["per_env"].items(), ("all", result["all"])]:
-        c = r["changes_per_min"]
+        c, bare = r["changes_per_min"], r["per_view"]["bare"]
+        bare_acc = "-" if bare["filtered"] is None else f"{bare['filtered']:.3f}"
         lines.append(f"{name:24s} {r['frames']:6d} {r['accuracy_raw']:8.3f} {r['accuracy_filtered']:8.3f} "
-                     f"{c['raw']:11.1f} {c['filtered']:8.1f} {c['truth']:6.1f}")
+                     f"{c['raw']:11.1f} {c['filtered']:8.1f} {c['truth']:6.1f} "
+                     f"{bare['frames'] / max(r['frames'], 1):5.2f} {bare_acc:>6s}")
     lines.append(f"CNN + filter: {result['cnn_filter_ms']:.2f} ms per frame")
     return "\n".join(lines)
 

@@ -13,8 +13,14 @@ Worlds come from the data seed set: reset seed = ``DATA.start + DRIVE_BLOCK + se
 and the drive frames never share a world, and two dataset seeds (e.g. 0 for training, 1 for the filter's
 confusion) never do either. The dataset is an :class:`usan_gym.datasets.image_store.ImageDataset`
 (``split`` "drive"; ``poses`` the robot's pose, ``sources`` an index into the manifest's
-``"driver@env"`` names), so ``train-context`` reads it beside the curated splits. Frames keep their
-order within an episode (a filter can be replayed on them).
+``"driver@env"`` names; ``shares`` what each frame shows of artworks, vending machines and room
+furniture), so ``train-context`` reads it beside the curated splits. Frames keep their order within an
+episode (a filter can be replayed on them).
+
+A drive frame's label is the region it was taken in, whatever the view shows: most frames of a room show
+a bare wall, the same picture in every room env. The shares tell those frames apart
+(:func:`usan_gym.envs.views.shows_region`), and the drive measurement scores the CNN and the
+filter on each kind.
 """
 
 from __future__ import annotations
@@ -32,7 +38,8 @@ from usan_gym.experiments.perception import DRIVERS, drive_episode, make_driver
 from usan_gym.seeds import DATA, check_not_evaluation
 
 #: 2: every episode renders its own textures (version 1 showed the first episode's on later ones).
-DRIVE_VERSION = 2
+#: 3: each frame's content shares (what it shows of its region) are stored beside its label.
+DRIVE_VERSION = 3
 DRIVE_ENVS: tuple[str, ...] = ("usan/Hallway-v0", "usan/ArtGallery-v0", "usan/VendingMachine-v0", "usan/Other-v0",
                                "usan/MultiContext-v0", "usan/JoinQueue-v0")
 DRIVE_BLOCK = 9 * 10**9  # offset of the drive worlds inside DATA (the image splits use [0, 5 * 10**9))
@@ -109,18 +116,19 @@ def generate_drive_frames(config: DriveFramesConfig, progress: bool = False) -> 
                     for k in range(int(config.episodes.get(driver, 0))):
                         seed = drive_seed(config.seed, driver, env_id, k)
                         agent = make_driver(driver, env, seed)
-                        images, labels, poses = drive_episode(env, agent, seed, config.frame_every, config.max_steps)
+                        images, labels, poses, shares = drive_episode(env, agent, seed, config.frame_every,
+                                                                      config.max_steps)
                         source = sources.index(f"{driver}@{env_id}")
                         parts.append((images, labels, np.full(len(labels), seed, np.int64), poses,
-                                      np.full(len(labels), source, np.int64)))
+                                      np.full(len(labels), source, np.int64), shares))
                         episodes.append({"driver": driver, "env": env_id, "seed": seed, "frames": len(labels)})
                         bar.update(1)
             finally:
                 env.close()
     if not parts:
         raise ValueError("no episodes to drive (every driver's count is 0)")
-    images, labels, seeds, poses, src = (np.concatenate([part[i] for part in parts]) for i in range(5))
-    return ImageDataset(images, labels, seeds, poses, src, _manifest(config, labels, src, sources, episodes))
+    images, labels, seeds, poses, src, shares = (np.concatenate([part[i] for part in parts]) for i in range(6))
+    return ImageDataset(images, labels, seeds, poses, src, _manifest(config, labels, src, sources, episodes), shares)
 
 
 def _manifest(config: DriveFramesConfig, labels: np.ndarray, src: np.ndarray, sources: list[str],

@@ -24,11 +24,10 @@ from typing import Any
 
 import numpy as np
 
+from usan_gym.envs.views import LANDMARKS
 from usan_gym.geometry import point_segment_distance, points_in_polygon, segments_intersect
 from usan_gym.types import Context
 
-#: Class -> the box kind of its landmark (the content a landmark view faces).
-LANDMARKS: dict[str, str] = {"art_gallery": "artwork", "vending_machine": "vending_machine"}
 VIEWS: tuple[str, ...] = ("landmark", "route")
 OBSTACLE_CLEARANCE = 0.4  # [m] camera position to any obstacle face
 PERSON_CLEARANCE = 1.0  # [m] camera position to any person centre (a closer person fills the view)

@@ -6,7 +6,9 @@ On-disk format (a folder), numpy and JSON only (no simulator needed to read it):
   index into the class names (:data:`usan_gym.types.VISUAL_CONTEXTS` order: art_gallery, hallway,
   other, vending_machine); ``seeds`` int64 (N,), the reset seed of each image; ``poses`` float32 (N, 3),
   camera pose (x [m], y [m], yaw [rad]) in its world; ``sources`` int64 (N,), index into the
-  manifest's ``sources``.
+  manifest's ``sources``; drive frames (:mod:`usan_gym.datasets.drive_frames`, version 3 on) also
+  ``shares`` float64 (N, 3), the share of each image's pixels covered by artworks, vending machines and
+  room furniture (:func:`usan_gym.envs.views.frame_shares`).
 * ``manifest.json``: ``format`` ("usan-gym-images"), ``generator_version``, ``split``, ``size``,
   ``seed``, ``per_class``, ``classes``, ``counts`` (class -> images), ``sources`` (scenario names),
   ``source_counts`` (scenario -> class -> images), ``seeds`` ({"min", "max", "resets"}),
@@ -32,6 +34,7 @@ FORMAT = "usan-gym-images"
 #: Class names, index = label.
 CLASS_NAMES: tuple[str, ...] = tuple(c.value for c in VISUAL_CONTEXTS)
 ARRAYS: tuple[str, ...] = ("images", "labels", "seeds", "poses", "sources")
+OPTIONAL_ARRAYS: tuple[str, ...] = ("shares",)
 
 
 @dataclass(frozen=True)
@@ -44,6 +47,7 @@ class ImageDataset:
     poses: np.ndarray
     sources: np.ndarray
     manifest: dict[str, Any] = field(default_factory=dict)
+    shares: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(len(self.labels))
@@ -58,8 +62,9 @@ def save_dataset(dataset: ImageDataset, folder: str | Path) -> Path:
     """Write ``images.npz`` and ``manifest.json`` into ``folder`` (created); returns the folder."""
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
+    extra = {} if dataset.shares is None else {"shares": dataset.shares}
     np.savez_compressed(out / "images.npz", images=dataset.images, labels=dataset.labels, seeds=dataset.seeds,
-                        poses=dataset.poses, sources=dataset.sources)
+                        poses=dataset.poses, sources=dataset.sources, **extra)
     (out / "manifest.json").write_text(json.dumps(dataset.manifest, indent=2) + "\n")
     return out
 
@@ -84,7 +89,7 @@ def load_dataset(folder: str | Path) -> ImageDataset:
         raise ValueError(f"image dataset: {manifest_path} is not a {FORMAT!r} manifest")
     try:
         with np.load(npz_path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in ARRAYS}
+            arrays = {k: data[k] for k in ARRAYS + tuple(k for k in OPTIONAL_ARRAYS if k in data.files)}
     except (OSError, ValueError, KeyError) as err:
         raise ValueError(f"image dataset: cannot read {npz_path} ({err})") from err
     return _validated(arrays, dict(manifest), npz_path)
@@ -103,5 +108,10 @@ def _validated(arrays: dict[str, np.ndarray], manifest: dict[str, Any], path: Pa
     if n and (labels.min() < 0 or labels.max() >= len(classes)):
         raise ValueError(f"image dataset {path}: labels must be in [0, {len(classes)}), "
                          f"got [{labels.min()}, {labels.max()}]")
+    shares = arrays.get("shares")
+    if shares is not None and (shares.shape != (n, 3) or not np.all((shares >= 0.0) & (shares <= 1.0))):
+        raise ValueError(f"image dataset {path}: shares must be (N, 3) = ({n}, 3) pixel shares in [0, 1], "
+                         f"got shape {shares.shape}")
     return ImageDataset(images, labels.astype(np.int64), arrays["seeds"].astype(np.int64),
-                        arrays["poses"].astype(np.float32), arrays["sources"].astype(np.int64), manifest)
+                        arrays["poses"].astype(np.float32), arrays["sources"].astype(np.int64), manifest,
+                        None if shares is None else shares.astype(np.float64))

@@ -33,6 +33,7 @@ from usan_gym.agents.localization import ObjectTracker, localize_objects
 from usan_gym.agents.selector import load_selector_config
 from usan_gym.agents.usan_agent import build_context_filter
 from usan_gym.agents.usan_config import UsanConfig
+from usan_gym.envs.views import content_table, frame_shares, shows_region
 from usan_gym.experiments.runner import make_agent
 from usan_gym.geometry import point_segment_distance, polygon_edges, world_to_frame
 from usan_gym.seeds import check_not_evaluation
@@ -61,29 +62,38 @@ def make_driver(driver: str, env: gym.Env, seed: int) -> Agent:
 
 
 def drive_episode(env: gym.Env, agent: Agent, seed: int, frame_every: int,
-                  max_steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """One episode's camera frames (F, S, S, 3) uint8, true contexts (F,) and robot poses (F, 3) [m, m, rad].
+                  max_steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One episode's frames (F, S, S, 3) uint8, true contexts (F,), poses (F, 3) [m, m, rad], content shares (F, 3).
 
     A frame is taken at steps 0, ``frame_every``, ... (before the step's action; the USAN agent runs its
     CNN on the same steps when ``frame_every`` is its ``cnn_every``), up to ``max_steps`` steps or the
-    episode's end. The label is ``info["visual_context"]`` (index into :data:`CLASS_NAMES`).
+    episode's end. The label is ``info["visual_context"]`` (index into :data:`CLASS_NAMES`). The content
+    shares are the pixel shares of artworks, vending machines and room furniture on the frame's
+    segmentation buffer (:func:`usan_gym.envs.views.frame_shares`): what the view shows of its
+    region, which the label alone does not say.
     """
     obs, info = env.reset(seed=seed)
     agent.reset()
-    images, labels, poses = [], [], []
+    base = env.unwrapped
+    content = content_table(base.layout, base.world)
+    images, labels, poses, shares = [], [], [], []
     start = True
     for step in range(max_steps):
         if step % frame_every == 0:
             images.append(np.asarray(obs["image"], dtype=np.uint8))
             labels.append(CLASS_NAMES.index(info["visual_context"]))
-            poses.append(np.asarray(env.unwrapped.state.robot_pose, dtype=np.float32))
+            poses.append(np.asarray(base.state.robot_pose, dtype=np.float32))
+            seg = base.camera_segmentation
+            if seg is None:  # the env observes no detections: render the same view's buffer
+                seg = base.world.camera_image(base.state.robot_pose, segmentation=True)[1]
+            shares.append(frame_shares(seg, content))
         agent.observe_info(info)
         action, _ = agent.predict(obs, episode_start=np.array([start]), deterministic=True)
         start = False
         obs, _, terminated, truncated, info = env.step(action)
         if terminated or truncated:
             break
-    return np.stack(images), np.asarray(labels, dtype=np.int64), np.stack(poses)
+    return np.stack(images), np.asarray(labels, dtype=np.int64), np.stack(poses), np.stack(shares)
 
 
 def changes_per_minute(labels: np.ndarray, starts: np.ndarray, frame_period: float) -> float:
@@ -106,14 +116,28 @@ def dwell_time(labels: np.ndarray, starts: np.ndarray, frame_period: float) -> f
     return float(len(y) * frame_period / max(int(cuts.sum()), 1))
 
 
+def _view_scores(pred: np.ndarray, filtered: np.ndarray, truth: np.ndarray, shows: np.ndarray) -> dict[str, Any]:
+    """Frames and accuracy raw / filtered of the frames that show their region and of the bare ones."""
+    out = {}
+    for name, rows in (("shows_region", shows), ("bare", ~shows)):
+        right = (pred[rows] == truth[rows], filtered[rows] == truth[rows])
+        out[name] = {"frames": int(rows.sum()), "raw": float(right[0].mean()) if rows.any() else None,
+                     "filtered": float(right[1].mean()) if rows.any() else None}
+    return out
+
+
 def _scores(pred: np.ndarray, filtered: np.ndarray, truth: np.ndarray, starts: np.ndarray,
-            frame_period: float) -> dict[str, Any]:
-    """Frame accuracy raw / filtered, per class, and label changes per minute of one set of drives."""
+            frame_period: float, shows: np.ndarray) -> dict[str, Any]:
+    """Frame accuracy raw / filtered, per class and per view, and label changes per minute of one set of drives.
+
+    ``shows`` (N,) marks the frames that show their region (:func:`usan_gym.envs.views.shows_region`).
+    """
     per_class = {CLASS_NAMES[c]: {"frames": int(np.sum(truth == c)), "raw": float(np.mean(pred[truth == c] == c)),
                                   "filtered": float(np.mean(filtered[truth == c] == c))} for c in np.unique(truth)}
     return {
         "frames": int(len(truth)), "accuracy_raw": float(np.mean(pred == truth)),
         "accuracy_filtered": float(np.mean(filtered == truth)), "per_class": per_class,
+        "per_view": _view_scores(pred, filtered, truth, shows),
         "changes_per_min": {"raw": changes_per_minute(pred, starts, frame_period),
                             "filtered": changes_per_minute(filtered, starts, frame_period),
                             "truth": changes_per_minute(truth, starts, frame_period)},
@@ -162,7 +186,8 @@ def measure_drive_context(env_ids: Sequence[str] = DRIVE_EVAL_ENVS, drivers: Seq
     Returns:
         {"seeds": [first, last], "drivers", "episodes", "frame_period_s", "filter": {...}, "model",
         "per_env": {env: {"frames", "accuracy_raw", "accuracy_filtered", "per_class": {class: {"frames",
-        "raw", "filtered"}}, "changes_per_min": {"raw", "filtered", "truth"}, "dwell_time_truth_s"}},
+        "raw", "filtered"}}, "per_view": {"shows_region" | "bare": {"frames", "raw", "filtered"}},
+        "changes_per_min": {"raw", "filtered", "truth"}, "dwell_time_truth_s"}},
         "all": the same over every env, "cnn_filter_ms": median per frame (one thread)}.
     """
     config = config or load_selector_config()
@@ -170,21 +195,22 @@ def measure_drive_context(env_ids: Sequence[str] = DRIVE_EVAL_ENVS, drivers: Seq
     model, _ = load_checkpoint(default_model_path() if model_path is None else model_path)
     every = config.perception.cnn_every
     result: dict[str, Any] = {"per_env": {}}
-    collected: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    collected: list[tuple[np.ndarray, ...]] = []
     bar = tqdm(total=len(env_ids) * len(drivers) * episodes, desc="drive context", unit="episode",
                disable=not progress)
     for env_id in env_ids:
         env = gym.make(env_id)
         try:
             period = every * env.unwrapped.dt
-            frames, truth, starts = [], [], []
+            frames, truth, starts, shows = [], [], [], []
             for driver in drivers:
                 for k in range(episodes):
                     agent = make_driver(driver, env, seed + k)
-                    images, labels, _ = drive_episode(env, agent, seed + k, every, max_steps)
+                    images, labels, _, shares = drive_episode(env, agent, seed + k, every, max_steps)
                     starts.append(sum(len(f) for f in frames))
                     frames.append(images)
                     truth.append(labels)
+                    shows.append(shows_region(labels, shares))
                     bar.update(1)
         finally:
             env.close()
@@ -193,12 +219,14 @@ def measure_drive_context(env_ids: Sequence[str] = DRIVE_EVAL_ENVS, drivers: Seq
         pred = probs.argmax(axis=1)
         cf = build_context_filter(config, period / every)
         filtered = filter_sequences(cf.observations(pred, probs.max(axis=1)), cf.likelihood, cf.h, st).argmax(axis=1)
-        result["per_env"][env_id] = _scores(pred, filtered, y, st, period)
-        collected.append((pred, filtered, y, st))
+        view = np.concatenate(shows)
+        result["per_env"][env_id] = _scores(pred, filtered, y, st, period, view)
+        collected.append((pred, filtered, y, st, view))
     bar.close()
     offsets = np.cumsum([0] + [len(c[2]) for c in collected[:-1]])
     result["all"] = _scores(*(np.concatenate([c[i] for c in collected]) for i in range(3)),
-                            np.concatenate([c[3] + o for c, o in zip(collected, offsets, strict=True)]), period)
+                            np.concatenate([c[3] + o for c, o in zip(collected, offsets, strict=True)]), period,
+                            np.concatenate([c[4] for c in collected]))
     clf = ContextClassifier(model, build_context_filter(config, period / every))
     result["cnn_filter_ms"] = cnn_filter_ms(clf, np.concatenate(frames)[0])
     result.update({"seeds": [int(seed), int(seed + episodes - 1)], "drivers": list(drivers), "episodes": int(episodes),
