@@ -100,3 +100,29 @@ def shows_region(labels: np.ndarray, shares: np.ndarray, classes: Sequence[str] 
         rows = y == k
         shows[rows] = shows_class(cls, shares[rows], min_share)
     return shows
+
+
+def uninformative_frames(labels: np.ndarray, shares: np.ndarray, episodes: np.ndarray,
+                         classes: Sequence[str] | None = None, min_share: float = DRIVE_MIN_SHARE) -> np.ndarray:
+    """Bool (N,): bare views (:func:`shows_region` false) of episodes that never leave their region.
+
+    In a one-room env every room has the same walls and proportions, so a view that shows nothing of the
+    room's content is the same picture whatever the room's context: its region label cannot be learned and
+    only adds label noise. A building's bare view still shows the building (doorways, partitions, the next
+    room), so episodes whose region changes keep theirs.
+
+    Args:
+        labels: Region indices (N,), frames of an episode contiguous.
+        shares: Content shares (N, 3) (:func:`frame_shares`).
+        episodes: An episode key per frame (N,), e.g. its reset seed.
+        classes: Class names, index = label (default: the visual contexts).
+        min_share: As :func:`shows_region`.
+    """
+    y, key = np.asarray(labels, dtype=np.int64), np.asarray(episodes)
+    _, episode = np.unique(key, return_inverse=True)
+    lo = np.full(episode.max(initial=-1) + 1, np.iinfo(np.int64).max)
+    hi = np.full_like(lo, np.iinfo(np.int64).min)
+    np.minimum.at(lo, episode, y)
+    np.maximum.at(hi, episode, y)
+    one_region = (lo == hi)[episode]
+    return one_region & ~shows_region(y, shares, classes, min_share)

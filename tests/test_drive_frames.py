@@ -10,9 +10,9 @@ import pytest
 
 from usan_gym.cli.context import register
 from usan_gym.datasets.drive_frames import DRIVE_ENVS, DriveFramesConfig, drive_seed, generate_drive_frames
-from usan_gym.datasets.image_render import DRIVE_MIN_SHARE, MAX_FOREIGN_FRACTION, shows_region
 from usan_gym.datasets.image_store import CLASS_NAMES, ImageDataset, load_dataset, save_dataset
 from usan_gym.envs.social_nav_env import SocialNavEnv
+from usan_gym.envs.views import DRIVE_MIN_SHARE, MAX_FOREIGN_FRACTION, shows_region, uninformative_frames
 from usan_gym.experiments.perception import dwell_time, measure_drive_context
 from usan_gym.seeds import DATA, DEVELOPMENT, EVALUATION
 
@@ -67,6 +67,18 @@ def test_shows_region_tells_bare_views_from_views_of_the_region() -> None:
                        [0, 0, DRIVE_MIN_SHARE], [0, DRIVE_MIN_SHARE / 2, MAX_FOREIGN_FRACTION]])
     assert shows_region(labels, shares).tolist() == [True, False, False, True, False, True, False]
     assert not shows_region(labels[:1], shares[:1], min_share=0.05).any()  # the curated 5 % would call it bare
+
+
+def test_uninformative_frames_are_bare_views_of_episodes_that_stay_in_one_region() -> None:
+    """Bare views of a one-room episode are uninformative; a tour's bare views and any view of content are not."""
+    k = {c: i for i, c in enumerate(CLASS_NAMES)}
+    room, tour = k["vending_machine"], [k["hallway"], k["art_gallery"], k["art_gallery"]]
+    labels = np.array([room, room, room, *tour])
+    shares = np.array([[0, 0.2, 0], [0, 0, 0], [0, 0.004, 0], [0, 0, 0], [0, 0, 0], [0.03, 0, 0]])
+    seeds = np.array([7, 7, 7, 9, 9, 9])
+    assert uninformative_frames(labels, shares, seeds).tolist() == [False, True, True, False, False, False]
+    # the same frames as three one-region episodes: the tour's bare gallery frame becomes uninformative
+    assert uninformative_frames(labels, shares, np.array([7, 7, 7, 8, 9, 9])).tolist()[4] is True
 
 
 def test_drive_worlds_are_data_seeds_never_evaluation_seeds(frames) -> None:

@@ -182,6 +182,22 @@ def test_training_mixes_dataset_folders(tiny_data: ImageDataset, tmp_path: Path)
         load_datasets([])
 
 
+def test_training_can_leave_out_bare_views(tiny_data: ImageDataset, tmp_path: Path) -> None:
+    """--drop-bare-views drops a drive folder's uninformative frames; a folder without shares keeps all."""
+    n = len(tiny_data)
+    shares = np.zeros((n, 3))
+    shares[: n // 2, 2] = 0.5  # half the frames show room furniture (the rest are bare)
+    drive = ImageDataset(tiny_data.images, np.full(n, CLASS_NAMES.index("other")), np.zeros(n, np.int64),
+                         tiny_data.poses, tiny_data.sources, tiny_data.manifest, shares)
+    save_dataset(drive, tmp_path / "drive")
+    save_dataset(tiny_data, tmp_path / "curated")
+    folders = [tmp_path / "drive", tmp_path / "curated"]
+    images, labels, summary = load_datasets(folders, drop_bare_views=True)
+    assert len(images) == len(labels) == n // 2 + n
+    assert [s["dropped"] for s in summary] == [n - n // 2, 0] and summary[0]["size"] == n // 2
+    assert len(load_datasets(folders)[0]) == 2 * n
+
+
 def test_train_and_eval_commands(tiny_data: ImageDataset, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     save_dataset(tiny_data, tmp_path / "data" / "train")
     save_dataset(tiny_data, tmp_path / "data" / "val")

@@ -109,6 +109,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                        help="wall-clock budget: stop after the epoch that passes it (the best epoch is kept)")
     train.add_argument("--init", default=None,
                        help="start from this checkpoint's weights (continue a run; same input size and fc)")
+    train.add_argument("--drop-bare-views", action="store_true",
+                       help="leave out the drive frames that show nothing of a region their episode never leaves "
+                            "(label noise: the same bare wall in every room); folders without content shares "
+                            "(drive frames before version 3) keep every frame")
     train.add_argument("--out", required=True, help="checkpoint file (.pt); a .json with the metrics is written too")
     train.set_defaults(func=cmd_train_context)
 
@@ -184,7 +188,8 @@ def cmd_train_context(args: argparse.Namespace) -> int:
         raise ValueError(f"--init and --out are the same file ({args.out}); write the continued run elsewhere")
     train_dir = [Path(p) for p in args.train] if args.train else [Path(args.data) / "train"]
     val_dir = [Path(p) for p in args.val] if args.val else [Path(args.data) / "val"]
-    result = train_context_files(train_dir, val_dir, args.out, _train_config(args), init=args.init)
+    result = train_context_files(train_dir, val_dir, args.out, _train_config(args), init=args.init,
+                                 drop_bare_views=args.drop_bare_views)
     for h in result.history:
         print(f"epoch {h['epoch']:3d}  loss {h['loss']:.4f}  train acc {h['train_accuracy']:.4f}  "
               f"val acc {h['val_accuracy']:.4f}")

@@ -373,11 +373,15 @@ def _meta(model: nn.Module, history: list[dict[str, float]], best_epoch: int, co
 
 
 # ----------------------------------------------------------------------------- dataset folders
-def load_datasets(folders: str | Path | Sequence[str | Path]) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]]]:
+def load_datasets(folders: str | Path | Sequence[str | Path],
+                  drop_bare_views: bool = False) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]]]:
     """Images and labels of one or more dataset folders, concatenated, and each folder's manifest summary.
 
     A curated split (:mod:`usan_gym.datasets.images`) and drive frames (:mod:`usan_gym.datasets.drive_frames`)
-    can be mixed; all must have the same image size.
+    can be mixed; all must have the same image size. ``drop_bare_views`` leaves out the drive frames that
+    show nothing of a region their episode never leaves (:func:`usan_gym.envs.views.uninformative_frames`:
+    label noise, the same bare wall in every room); a folder without content shares keeps every frame. Each
+    summary counts the frames left out as ``dropped``.
 
     Raises:
         ValueError: When the folders hold images of different sizes or no folder is given.
@@ -389,15 +393,27 @@ def load_datasets(folders: str | Path | Sequence[str | Path]) -> tuple[np.ndarra
     shapes = {ds.images.shape[1:] for ds in sets}
     if len(shapes) != 1:
         raise ValueError(f"datasets {[str(p) for p in paths]} have different image shapes {sorted(shapes)}")
-    summary = [{"folder": str(p), "size": len(ds),
-                **{k: ds.manifest.get(k) for k in ("split", "counts", "seeds", "generator_version")}}
-               for p, ds in zip(paths, sets, strict=True)]
-    return (np.concatenate([ds.images for ds in sets]), np.concatenate([ds.labels for ds in sets]), summary)
+    keep = [_kept_frames(ds, drop_bare_views) for ds in sets]
+    summary = [{"folder": str(p), "size": int(k.sum()), "dropped": int((~k).sum()),
+                **{key: ds.manifest.get(key) for key in ("split", "counts", "seeds", "generator_version")}}
+               for p, ds, k in zip(paths, sets, keep, strict=True)]
+    return (np.concatenate([ds.images[k] for ds, k in zip(sets, keep, strict=True)]),
+            np.concatenate([ds.labels[k] for ds, k in zip(sets, keep, strict=True)]), summary)
+
+
+def _kept_frames(ds: Any, drop_bare_views: bool) -> np.ndarray:
+    """Bool (N,): the frames of ``ds`` that train (all, or all but the uninformative drive frames)."""
+    if not drop_bare_views or ds.shares is None:
+        return np.ones(len(ds), dtype=bool)
+    # lazy: usan_gym.envs imports the simulator; usan-gym --help imports this module and must stay fast
+    from usan_gym.envs.views import uninformative_frames
+
+    return ~uninformative_frames(ds.labels, ds.shares, ds.seeds, ds.classes)
 
 
 def train_context_files(train_dir: str | Path | Sequence[str | Path], val_dir: str | Path | Sequence[str | Path],
                         out: str | Path, config: ContextTrainConfig | None = None,
-                        init: str | Path | None = None) -> ContextTrainResult:
+                        init: str | Path | None = None, drop_bare_views: bool = False) -> ContextTrainResult:
     """Train on dataset folders, write the checkpoint ``out`` and its card ``out`` with suffix ``.json``.
 
     The checkpoint is rewritten at every better epoch (a stopped run keeps its best one). Its final meta
@@ -411,12 +427,14 @@ def train_context_files(train_dir: str | Path | Sequence[str | Path], val_dir: s
         out: Checkpoint file (.pt).
         config: The run's settings.
         init: A checkpoint to continue from (same input size and fc widths), or None.
+        drop_bare_views: Leave the uninformative drive frames out of the training folders (:func:`load_datasets`);
+            the validation folders keep every frame, so runs with and without stay comparable.
 
     Returns:
         The result, with ``wall_s`` set.
     """
     config = config or ContextTrainConfig()
-    train_images, train_labels, train_sets = load_datasets(train_dir)
+    train_images, train_labels, train_sets = load_datasets(train_dir, drop_bare_views)
     val_images, val_labels, val_sets = load_datasets(val_dir)
     init_model, init_meta = (None, {}) if init is None else load_checkpoint(init, input_size=int(train_images.shape[1]))
     t0 = time.perf_counter()
@@ -431,7 +449,7 @@ def train_context_files(train_dir: str | Path | Sequence[str | Path], val_dir: s
                         "best_epoch": init_meta.get("best_epoch"),
                         "val_accuracy": init_meta.get("metrics", {}).get("val_accuracy")}
     meta["data"] = {"train": train_sets, "val": val_sets, "train_size": int(len(train_labels)),
-                    "val_size": int(len(val_labels))}
+                    "val_size": int(len(val_labels)), "drop_bare_views": bool(drop_bare_views)}
     meta["metrics"]["val"] = evaluate(result.model, val_images, val_labels)
     path = save_checkpoint(result.model, meta, out)
     path.with_suffix(".json").write_text(json.dumps({"meta": meta, "history": result.history}, indent=2) + "\n")
