@@ -12,9 +12,9 @@ from usan_gym.cli.context import register
 from usan_gym.datasets.drive_frames import DRIVE_ENVS, DriveFramesConfig, drive_seed, generate_drive_frames
 from usan_gym.datasets.image_store import CLASS_NAMES, ImageDataset, load_dataset, save_dataset
 from usan_gym.envs.social_nav_env import SocialNavEnv
-from usan_gym.envs.views import DRIVE_MIN_SHARE, MAX_FOREIGN_FRACTION, shows_region, uninformative_frames
 from usan_gym.experiments.perception import dwell_time, measure_drive_context
 from usan_gym.seeds import DATA, DEVELOPMENT, EVALUATION
+from usan_gym.views import DRIVE_MIN_SHARE, MAX_FOREIGN_FRACTION, shows_region, uninformative_frames
 
 
 @pytest.fixture(scope="module")

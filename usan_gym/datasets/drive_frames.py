@@ -19,7 +19,7 @@ episode (a filter can be replayed on them).
 
 A drive frame's label is the region it was taken in, whatever the view shows: most frames of a room show
 a bare wall, the same picture in every room env. The shares tell those frames apart
-(:func:`usan_gym.envs.views.shows_region`), and the drive measurement scores the CNN and the
+(:func:`usan_gym.views.shows_region`), and the drive measurement scores the CNN and the
 filter on each kind.
 """
 

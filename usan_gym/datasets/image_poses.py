@@ -24,9 +24,9 @@ from typing import Any
 
 import numpy as np
 
-from usan_gym.envs.views import LANDMARKS
 from usan_gym.geometry import point_segment_distance, points_in_polygon, segments_intersect
 from usan_gym.types import Context
+from usan_gym.views import LANDMARKS
 
 VIEWS: tuple[str, ...] = ("landmark", "route")
 OBSTACLE_CLEARANCE = 0.4  # [m] camera position to any obstacle face

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from usan_gym.datasets.image_shift import SHIFTED_LAYOUTS, SHIFTED_V1_APPEARANCE, camera_offsets
-from usan_gym.envs.views import (  # noqa: F401 - the visible-label rule, re-exported for the image datasets
+from usan_gym.views import (  # noqa: F401 - the visible-label rule, re-exported for the image datasets
     CONTENT_INDEX,
     CONTENTS,
     DRIVE_MIN_SHARE,

@@ -8,7 +8,7 @@ On-disk format (a folder), numpy and JSON only (no simulator needed to read it):
   camera pose (x [m], y [m], yaw [rad]) in its world; ``sources`` int64 (N,), index into the
   manifest's ``sources``; drive frames (:mod:`usan_gym.datasets.drive_frames`, version 3 on) also
   ``shares`` float64 (N, 3), the share of each image's pixels covered by artworks, vending machines and
-  room furniture (:func:`usan_gym.envs.views.frame_shares`).
+  room furniture (:func:`usan_gym.views.frame_shares`).
 * ``manifest.json``: ``format`` ("usan-gym-images"), ``generator_version``, ``split``, ``size``,
   ``seed``, ``per_class``, ``classes``, ``counts`` (class -> images), ``sources`` (scenario names),
   ``source_counts`` (scenario -> class -> images), ``seeds`` ({"min", "max", "resets"}),

@@ -33,10 +33,10 @@ from usan_gym.agents.localization import ObjectTracker, localize_objects
 from usan_gym.agents.selector import load_selector_config
 from usan_gym.agents.usan_agent import build_context_filter
 from usan_gym.agents.usan_config import UsanConfig
-from usan_gym.envs.views import content_table, frame_shares, shows_region
 from usan_gym.experiments.runner import make_agent
 from usan_gym.geometry import point_segment_distance, polygon_edges, world_to_frame
 from usan_gym.seeds import check_not_evaluation
+from usan_gym.views import content_table, frame_shares, shows_region
 
 #: The agents that drive perception measurements and drive-frame datasets.
 DRIVERS: tuple[str, ...] = ("goal_seeker", "dwa", "usan")
@@ -69,7 +69,7 @@ def drive_episode(env: gym.Env, agent: Agent, seed: int, frame_every: int,
     CNN on the same steps when ``frame_every`` is its ``cnn_every``), up to ``max_steps`` steps or the
     episode's end. The label is ``info["visual_context"]`` (index into :data:`CLASS_NAMES`). The content
     shares are the pixel shares of artworks, vending machines and room furniture on the frame's
-    segmentation buffer (:func:`usan_gym.envs.views.frame_shares`): what the view shows of its
+    segmentation buffer (:func:`usan_gym.views.frame_shares`): what the view shows of its
     region, which the label alone does not say.
     """
     obs, info = env.reset(seed=seed)
@@ -130,7 +130,7 @@ def _scores(pred: np.ndarray, filtered: np.ndarray, truth: np.ndarray, starts: n
             frame_period: float, shows: np.ndarray) -> dict[str, Any]:
     """Frame accuracy raw / filtered, per class and per view, and label changes per minute of one set of drives.
 
-    ``shows`` (N,) marks the frames that show their region (:func:`usan_gym.envs.views.shows_region`).
+    ``shows`` (N,) marks the frames that show their region (:func:`usan_gym.views.shows_region`).
     """
     per_class = {CLASS_NAMES[c]: {"frames": int(np.sum(truth == c)), "raw": float(np.mean(pred[truth == c] == c)),
                                   "filtered": float(np.mean(filtered[truth == c] == c))} for c in np.unique(truth)}

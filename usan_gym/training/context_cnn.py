@@ -40,6 +40,7 @@ from usan_gym.agents.context_cnn import (
 )
 from usan_gym.datasets.image_store import load_dataset
 from usan_gym.training.classification import classification_report
+from usan_gym.views import uninformative_frames
 
 if TYPE_CHECKING:
     import torch
@@ -379,7 +380,7 @@ def load_datasets(folders: str | Path | Sequence[str | Path],
 
     A curated split (:mod:`usan_gym.datasets.images`) and drive frames (:mod:`usan_gym.datasets.drive_frames`)
     can be mixed; all must have the same image size. ``drop_bare_views`` leaves out the drive frames that
-    show nothing of a region their episode never leaves (:func:`usan_gym.envs.views.uninformative_frames`:
+    show nothing of a region their episode never leaves (:func:`usan_gym.views.uninformative_frames`:
     label noise, the same bare wall in every room); a folder without content shares keeps every frame. Each
     summary counts the frames left out as ``dropped``.
 
@@ -405,9 +406,6 @@ def _kept_frames(ds: Any, drop_bare_views: bool) -> np.ndarray:
     """Bool (N,): the frames of ``ds`` that train (all, or all but the uninformative drive frames)."""
     if not drop_bare_views or ds.shares is None:
         return np.ones(len(ds), dtype=bool)
-    # lazy: usan_gym.envs imports the simulator; usan-gym --help imports this module and must stay fast
-    from usan_gym.envs.views import uninformative_frames
-
     return ~uninformative_frames(ds.labels, ds.shares, ds.seeds, ds.classes)
 
 
