@@ -11,16 +11,7 @@ import pytest
 from usan_gym.cli.context import register
 from usan_gym.datasets.drive_frames import DRIVE_BLOCK, DRIVE_ENVS, drive_seed
 from usan_gym.datasets.image_poses import sample_poses
-from usan_gym.datasets.image_render import (
-    CAMERA_JITTER,
-    CONTENT_INDEX,
-    MAX_FOREIGN_FRACTION,
-    MIN_VISIBLE_FRACTION,
-    SHIFTED_APPEARANCE,
-    content_table,
-    scenario_overrides,
-    shows_class,
-)
+from usan_gym.datasets.image_render import CAMERA_JITTER, SHIFTED_APPEARANCE, scenario_overrides
 from usan_gym.datasets.image_shift import (
     ARTWORK_STYLES,
     MACHINE_LIVERIES,
@@ -42,6 +33,7 @@ from usan_gym.envs.social_nav_env import SocialNavEnv
 from usan_gym.envs.textures import OBJECT_STYLES
 from usan_gym.scenario import AppearanceConfig, load_scenario
 from usan_gym.seeds import DATA
+from usan_gym.views import CONTENT_INDEX, MAX_FOREIGN_FRACTION, MIN_VISIBLE_FRACTION, content_table, shows_class
 
 #: SHA-256 of the arrays of ``ImageDatasetConfig("train", 6, size=16, seed=3, poses_per_reset=2)`` (generator
 #: version 9): the same arguments give the same bytes. Bump GENERATOR_VERSION when a change is meant.

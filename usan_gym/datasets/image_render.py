@@ -7,12 +7,12 @@ camera height and pitch (training: mount height +- 0.15 m, pitch +- 8 deg; ``shi
 after the robot body is moved to the pose, so the images look like the env's ``image`` observation
 (:func:`render_poses`).
 
-Every view then has to show its class (the visible-label rule, :func:`shows_class`, checked on the
+Every view then has to show its class (the visible-label rule, :func:`usan_gym.views.shows_class`, checked on the
 segmentation buffer): a gallery / vending view keeps only when its own landmark covers at least
-:data:`MIN_VISIBLE_FRACTION` of the image (5 % for an artwork, 8 % for a machine), an "other" view only
+:data:`usan_gym.views.MIN_VISIBLE_FRACTION` of the image (5 % for an artwork, 8 % for a machine), an "other" view only
 when room furniture (anything of kind ``furniture`` but picture frames and doors: kitchen, living and
 dining pieces, lobby benches) covers 8 %, and no view shows a landmark or room furniture of another
-class on more than :data:`MAX_FOREIGN_FRACTION` (a hallway shows neither). A bare wall is the same
+class on more than :data:`usan_gym.views.MAX_FOREIGN_FRACTION` (a hallway shows neither). A bare wall is the same
 picture in every room and would be label noise, as a photo of a kitchen that shows no kitchen would be.
 """
 
@@ -23,18 +23,7 @@ from typing import Any
 import numpy as np
 
 from usan_gym.datasets.image_shift import SHIFTED_LAYOUTS, SHIFTED_V1_APPEARANCE, camera_offsets
-from usan_gym.views import (  # noqa: F401 - the visible-label rule, re-exported for the image datasets
-    CONTENT_INDEX,
-    CONTENTS,
-    DRIVE_MIN_SHARE,
-    MAX_FOREIGN_FRACTION,
-    MIN_VISIBLE_FRACTION,
-    NOT_ROOM_FURNITURE,
-    content_table,
-    frame_shares,
-    shows_class,
-    shows_region,
-)
+from usan_gym.views import CONTENTS, frame_shares
 
 #: Appearance families of both shifted splits, disjoint from the scenario defaults.
 SHIFTED_APPEARANCE: dict[str, Any] = SHIFTED_V1_APPEARANCE
@@ -60,13 +49,13 @@ def render_poses(env: Any, poses: np.ndarray, rng: np.random.Generator,
                  content: np.ndarray, shifted_camera: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Render ``poses`` (k, 3) in a reset env, each with its own camera height and pitch.
 
-    ``content`` is the world's :func:`content_table` (body id -> content column); ``shifted_camera``
+    ``content`` is the world's :func:`usan_gym.views.content_table` (body id -> content column); ``shifted_camera``
     draws the camera offsets outside the training jitter
     (:func:`usan_gym.datasets.image_shift.camera_offsets`).
 
     Returns:
         Images (k, S, S, 3) uint8 and the share of each image's pixels (k, 3) covered by artworks,
-        vending machines and room furniture (columns as :data:`CONTENT_INDEX`).
+        vending machines and room furniture (columns as :data:`usan_gym.views.CONTENT_INDEX`).
     """
     world, cam = env.world, env.scenario.sensors.camera
     images, shares = [], []

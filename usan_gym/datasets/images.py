@@ -41,18 +41,12 @@ import numpy as np
 from tqdm import tqdm
 
 from usan_gym.datasets.image_poses import VIEWS, sample_poses
-from usan_gym.datasets.image_render import (
-    SHIFTED_APPEARANCE,
-    SHIFTED_SPLITS,
-    content_table,
-    render_poses,
-    scenario_overrides,
-    shows_class,
-)
+from usan_gym.datasets.image_render import SHIFTED_APPEARANCE, SHIFTED_SPLITS, render_poses, scenario_overrides
 from usan_gym.datasets.image_shift import SHIFTED_CAMERA, SHIFTED_LAYOUTS, TRAIN_LANDMARK_STYLES, restyle_landmarks
 from usan_gym.datasets.image_store import ARRAYS, CLASS_NAMES, FORMAT, ImageDataset
 from usan_gym.envs.social_nav_env import SocialNavEnv
 from usan_gym.seeds import DATA, check_not_evaluation
+from usan_gym.views import content_table, shows_class
 
 #: 8: the scenes of the final round (walkers in every room, people who react, realistic detections) change the renders.
 #: 9: every reset of an env renders its own textures (up to 8, a reused env showed an earlier world's textures).
