@@ -12,17 +12,19 @@ import numpy as np
 import pytest
 import torch
 
-from usan_gym.agents.context_cnn import CLASS_NAMES, ContextCNN, load_checkpoint
+from usan_gym.agents.context_cnn import CLASS_NAMES, ContextCNN, load_checkpoint, predict_probabilities
 from usan_gym.cli.context import register
 from usan_gym.datasets.image_store import ImageDataset, save_dataset
 from usan_gym.datasets.images import ImageDatasetConfig, generate_images
 from usan_gym.experiments.bench import cnn_inference_ms
 from usan_gym.training.context_cnn import (
+    UNSURE,
     Augmentation,
     ContextTrainConfig,
     augment,
     channel_stats,
     evaluate,
+    frame_loss,
     load_datasets,
     train_context,
     train_context_files,
@@ -182,20 +184,67 @@ def test_training_mixes_dataset_folders(tiny_data: ImageDataset, tmp_path: Path)
         load_datasets([])
 
 
-def test_training_can_leave_out_bare_views(tiny_data: ImageDataset, tmp_path: Path) -> None:
-    """--drop-bare-views drops a drive folder's uninformative frames; a folder without shares keeps all."""
+def _drive_and_curated(tiny_data: ImageDataset, tmp_path: Path) -> list[Path]:
+    """A drive folder (all "other", the first half showing room furniture, the rest bare) and a curated one."""
     n = len(tiny_data)
     shares = np.zeros((n, 3))
-    shares[: n // 2, 2] = 0.5  # half the frames show room furniture (the rest are bare)
+    shares[: n // 2, 2] = 0.5
     drive = ImageDataset(tiny_data.images, np.full(n, CLASS_NAMES.index("other")), np.zeros(n, np.int64),
                          tiny_data.poses, tiny_data.sources, tiny_data.manifest, shares)
     save_dataset(drive, tmp_path / "drive")
     save_dataset(tiny_data, tmp_path / "curated")
-    folders = [tmp_path / "drive", tmp_path / "curated"]
-    images, labels, summary = load_datasets(folders, drop_bare_views=True)
+    return [tmp_path / "drive", tmp_path / "curated"]
+
+
+def test_training_can_leave_out_bare_views(tiny_data: ImageDataset, tmp_path: Path) -> None:
+    """--drop-bare-views drops a drive folder's uninformative frames; a folder without shares keeps all."""
+    n = len(tiny_data)
+    folders = _drive_and_curated(tiny_data, tmp_path)
+    images, labels, summary = load_datasets(folders, bare_views="drop")
     assert len(images) == len(labels) == n // 2 + n
     assert [s["dropped"] for s in summary] == [n - n // 2, 0] and summary[0]["size"] == n // 2
     assert len(load_datasets(folders)[0]) == 2 * n
+    with pytest.raises(ValueError, match="bare_views must be one of"):
+        load_datasets(folders, bare_views="ignore")
+
+
+def test_bare_views_can_be_labelled_unsure(tiny_data: ImageDataset, tmp_path: Path) -> None:
+    """--unsure-bare-views keeps every frame and labels the uninformative ones UNSURE, the rest as they were."""
+    n = len(tiny_data)
+    images, labels, summary = load_datasets(_drive_and_curated(tiny_data, tmp_path), bare_views="unsure")
+    assert len(images) == 2 * n and [s["unsure"] for s in summary] == [n - n // 2, 0]
+    assert np.all(labels[n // 2:n] == UNSURE) and np.all(labels[: n // 2] == CLASS_NAMES.index("other"))
+    assert np.array_equal(labels[n:], tiny_data.labels)
+
+
+def test_frame_loss_fits_unsure_frames_to_the_uniform_distribution() -> None:
+    """Sure frames: the plain cross-entropy; unsure ones: -mean log p, least (ln 4) at the uniform output."""
+    logits = torch.tensor([[2.0, -1.0, 0.5, 0.0], [0.0, 0.0, 0.0, 0.0], [3.0, 0.0, 0.0, 0.0]])
+    sure = torch.tensor([0, 2, 1])
+    assert torch.equal(frame_loss(logits, sure), torch.nn.functional.cross_entropy(logits, sure))
+    mixed = torch.tensor([0, UNSURE, UNSURE])
+    log_p = torch.log_softmax(logits, dim=1)
+    expected = (-log_p[0, 0] - log_p[1].mean() - log_p[2].mean()) / 3
+    assert torch.allclose(frame_loss(logits, mixed), expected)
+    assert float(-log_p[1].mean()) == pytest.approx(np.log(4.0))  # the uniform row's loss is the least possible
+    assert float(-log_p[2].mean()) > np.log(4.0)
+
+
+def test_training_on_unsure_frames_flattens_the_output(tiny_data: ImageDataset) -> None:
+    """Frames labelled UNSURE pull the network towards the uniform distribution; an all-unsure set is refused."""
+    labels = tiny_data.labels.copy()
+    unsure = np.arange(len(labels)) % 2 == 1
+    labels[unsure] = UNSURE
+    config = ContextTrainConfig(epochs=8, seed=0, lr=2e-3, augmentation=None, patience=20)
+    result = train_context(tiny_data.images, labels, tiny_data.images, tiny_data.labels, config)
+    plain = train_context(tiny_data.images, tiny_data.labels, tiny_data.images, tiny_data.labels, config)
+    top_unsure = predict_probabilities(result.model, tiny_data.images[unsure]).max(axis=1).mean()
+    top_plain = predict_probabilities(plain.model, tiny_data.images[unsure]).max(axis=1).mean()
+    assert top_unsure < top_plain
+    with pytest.raises(ValueError, match="not all unsure"):
+        train_context(tiny_data.images, np.full(len(labels), UNSURE), tiny_data.images, tiny_data.labels, config)
+    with pytest.raises(ValueError, match=r"val labels must be in \[0, 4\)$"):
+        train_context(tiny_data.images, tiny_data.labels, tiny_data.images, labels, config)
 
 
 def test_train_and_eval_commands(tiny_data: ImageDataset, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -210,6 +259,9 @@ def test_train_and_eval_commands(tiny_data: ImageDataset, tmp_path: Path, capsys
     assert card["meta"]["epochs"] == 1 and len(card["history"]) == 1
     assert card["meta"]["augmentation"] == {"zoom": 0.15, "shear": 0.15, "shift": 0.1, "flip": 0.5, "brightness": 0.2,
                                             "contrast": 0.2, "saturation": 0.0, "channel_shuffle": 0.0}
+    assert card["meta"]["data"]["bare_views"] == "keep"
+    with pytest.raises(SystemExit):  # drop and unsure are one choice
+        parser.parse_args(["train-context", "--data", "d", "--drop-bare-views", "--unsure-bare-views", "--out", "m.pt"])
     capsys.readouterr()
     args = parser.parse_args(["eval-context", "--model", str(tmp_path / "m.pt"), "--data",
                               str(tmp_path / "data" / "val"), "--png", str(tmp_path / "cm.png"), "--json"])

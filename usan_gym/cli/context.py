@@ -109,10 +109,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                        help="wall-clock budget: stop after the epoch that passes it (the best epoch is kept)")
     train.add_argument("--init", default=None,
                        help="start from this checkpoint's weights (continue a run; same input size and fc)")
-    train.add_argument("--drop-bare-views", action="store_true",
-                       help="leave out the drive frames that show nothing of a region their episode never leaves "
-                            "(label noise: the same bare wall in every room); folders without content shares "
-                            "(drive frames before version 3) keep every frame")
+    bare = train.add_mutually_exclusive_group()
+    bare.add_argument("--drop-bare-views", action="store_true",
+                      help="leave out the drive frames that show nothing of a region their episode never leaves "
+                           "(label noise: the same bare wall in every room); folders without content shares "
+                           "(drive frames before version 3) keep every frame")
+    bare.add_argument("--unsure-bare-views", action="store_true",
+                      help="train those frames to the uniform distribution instead (the CNN learns to say it "
+                           "cannot tell, so the context filter holds its belief there)")
     train.add_argument("--out", required=True, help="checkpoint file (.pt); a .json with the metrics is written too")
     train.set_defaults(func=cmd_train_context)
 
@@ -180,6 +184,11 @@ def _train_config(args: argparse.Namespace) -> ContextTrainConfig:
                               max_seconds=None if args.max_minutes is None else 60.0 * args.max_minutes)
 
 
+def _bare_view_mode(args: argparse.Namespace) -> str:
+    """``train-context``'s bare-view flags as a :func:`usan_gym.training.context_cnn.load_datasets` mode."""
+    return "drop" if args.drop_bare_views else "unsure" if args.unsure_bare_views else "keep"
+
+
 def cmd_train_context(args: argparse.Namespace) -> int:
     """Train the CNN and write the checkpoint plus a JSON with its metrics and history."""
     if args.data is None and (args.train is None or args.val is None):
@@ -189,7 +198,7 @@ def cmd_train_context(args: argparse.Namespace) -> int:
     train_dir = [Path(p) for p in args.train] if args.train else [Path(args.data) / "train"]
     val_dir = [Path(p) for p in args.val] if args.val else [Path(args.data) / "val"]
     result = train_context_files(train_dir, val_dir, args.out, _train_config(args), init=args.init,
-                                 drop_bare_views=args.drop_bare_views)
+                                 bare_views=_bare_view_mode(args))
     for h in result.history:
         print(f"epoch {h['epoch']:3d}  loss {h['loss']:.4f}  train acc {h['train_accuracy']:.4f}  "
               f"val acc {h['val_accuracy']:.4f}")

@@ -3,7 +3,9 @@
 The network, its checkpoint format and the per-frame classifier are :mod:`usan_gym.agents.context_cnn`;
 this module fits the network to an image dataset (:mod:`usan_gym.datasets.images`):
 
-* Adam on the categorical cross-entropy -log softmax(z)_y, mini-batches in a seeded random order;
+* Adam on the categorical cross-entropy -log softmax(z)_y, mini-batches in a seeded random order; a frame
+  labelled :data:`UNSURE` (a bare view, ``bare_views="unsure"``) is fitted to the uniform distribution instead,
+  -mean_k log softmax(z)_k, so the network learns to say that it cannot tell;
 * random affine augmentation done in torch (zoom, shear, shifts, horizontal flips through
   ``affine_grid`` + ``grid_sample``; optional brightness / contrast / saturation jitter and RGB channel
   permutations), :class:`Augmentation`;
@@ -45,6 +47,12 @@ from usan_gym.views import uninformative_frames
 if TYPE_CHECKING:
     import torch
     from torch import nn
+
+#: Training label of a frame whose target is the uniform distribution ("cannot tell"); never a validation label.
+UNSURE = -1
+
+#: What :func:`load_datasets` does with the bare views of one-region drive episodes.
+BARE_VIEW_MODES = ("keep", "drop", "unsure")
 
 #: The 6 orderings of the RGB channels; row 0 keeps them.
 _PERMUTATIONS = np.array([[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]], dtype=np.int64)
@@ -216,14 +224,19 @@ class _Progress:
 
 
 # ----------------------------------------------------------------------------- the loop
-def _check_set(images: np.ndarray, labels: np.ndarray, name: str) -> None:
-    """Raise ValueError unless ``images`` are uint8 (N, S, S, 3) with N > 0 labels in [0, classes)."""
+def _check_set(images: np.ndarray, labels: np.ndarray, name: str, allow_unsure: bool = False) -> None:
+    """Raise ValueError unless ``images`` are uint8 (N, S, S, 3) with N > 0 labels in [0, classes).
+
+    With ``allow_unsure`` (the training set) a label may also be :data:`UNSURE`, but not every label.
+    """
     if images.ndim != 4 or images.shape[-1] != 3 or images.dtype != np.uint8:
         raise ValueError(f"{name} images must be uint8 (N, S, S, 3), got {images.dtype} {images.shape}")
     if len(images) != len(labels) or len(images) == 0:
         raise ValueError(f"{name}: {len(images)} images and {len(labels)} labels (need equal, > 0)")
-    if labels.min() < 0 or labels.max() >= len(CLASS_NAMES):
-        raise ValueError(f"{name} labels must be in [0, {len(CLASS_NAMES)})")
+    sure = labels != UNSURE if allow_unsure else np.ones(len(labels), dtype=bool)
+    if not sure.any() or labels[sure].min() < 0 or labels[sure].max() >= len(CLASS_NAMES):
+        extra = f" or {UNSURE} (unsure), not all unsure" if allow_unsure else ""
+        raise ValueError(f"{name} labels must be in [0, {len(CLASS_NAMES)}){extra}")
 
 
 def _initial_model(size: int, config: ContextTrainConfig, train_images: np.ndarray,
@@ -243,34 +256,58 @@ def _initial_model(size: int, config: ContextTrainConfig, train_images: np.ndarr
 
 def _train_epoch(model: nn.Module, optim: torch.optim.Optimizer, x_all: torch.Tensor, y_all: torch.Tensor,
                  config: ContextTrainConfig, gen: torch.Generator, state: _Progress) -> tuple[float, float]:
-    """One pass over the training set in a random order; returns (mean loss, train accuracy).
+    """One pass over the training set in a random order; returns (mean loss, train accuracy on the sure frames).
 
     Stops early when ``config.max_steps`` optimizer steps are reached (``state.steps`` counts them).
     """
     # lazy: torch takes about a second to import; only training needs it
     import torch
-    import torch.nn.functional as F
 
     model.train()
     order = torch.randperm(len(y_all), generator=gen)
-    total, correct, loss_sum = 0, 0, 0.0
+    total, counted, correct, loss_sum = 0, 0, 0, 0.0
     for start in range(0, len(order), config.batch_size):
         idx = order[start:start + config.batch_size]
         x = x_all[idx].permute(0, 3, 1, 2).float().div_(255.0)
         if config.augmentation is not None:
             x = augment(x, config.augmentation, gen)
         logits = model(x)
-        loss = F.cross_entropy(logits, y_all[idx])
+        y = y_all[idx]
+        loss = frame_loss(logits, y)
         optim.zero_grad()
         loss.backward()
         optim.step()
         state.steps += 1
         loss_sum += float(loss.detach()) * len(idx)
-        correct += int((logits.argmax(1) == y_all[idx]).sum())
+        sure = y != UNSURE
+        correct += int((logits.argmax(1)[sure] == y[sure]).sum())
         total += len(idx)
+        counted += int(sure.sum())
         if config.max_steps is not None and state.steps >= config.max_steps:
             break
-    return loss_sum / total, correct / total
+    return loss_sum / total, correct / max(counted, 1)
+
+
+def frame_loss(logits: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
+    """Mean loss of a batch: cross-entropy to the label, or to the uniform distribution where it is UNSURE.
+
+    Args:
+        logits: (B, classes) network outputs.
+        labels: (B,) int64 labels in [0, classes) or :data:`UNSURE`.
+
+    Returns:
+        The scalar mean over the batch of -log softmax(z)_y (sure) and -mean_k log softmax(z)_k (unsure).
+    """
+    # lazy: torch takes about a second to import; only training needs it
+    import torch
+    import torch.nn.functional as F
+
+    sure = labels != UNSURE
+    if bool(sure.all()):  # the plain loss, bit for bit as runs without unsure frames always had it
+        return F.cross_entropy(logits, labels)
+    log_p = F.log_softmax(logits, dim=1)
+    to_label = -log_p.gather(1, labels.clamp(min=0).unsqueeze(1)).squeeze(1)
+    return torch.where(sure, to_label, -log_p.mean(dim=1)).mean()
 
 
 def _after_epoch(state: _Progress, model: nn.Module, optim: torch.optim.Optimizer, epoch: int, val_acc: float,
@@ -307,7 +344,7 @@ def train_context(train_images: np.ndarray, train_labels: np.ndarray, val_images
 
     Args:
         train_images: Training images; S (a multiple of 8) becomes the input size.
-        train_labels: (N,) int labels.
+        train_labels: (N,) int labels, or :data:`UNSURE` for a uniform target.
         val_images: Validation images, same size.
         val_labels: (M,) int labels.
         config: The run's settings (default :class:`ContextTrainConfig`).
@@ -328,7 +365,7 @@ def train_context(train_images: np.ndarray, train_labels: np.ndarray, val_images
 
     config = config or ContextTrainConfig()
     train_labels, val_labels = np.asarray(train_labels, np.int64), np.asarray(val_labels, np.int64)
-    _check_set(train_images, train_labels, "train")
+    _check_set(train_images, train_labels, "train", allow_unsure=True)
     _check_set(val_images, val_labels, "val")
     if val_images.shape[1:] != train_images.shape[1:]:
         raise ValueError(f"val images {val_images.shape[1:]} differ from train images {train_images.shape[1:]}")
@@ -375,18 +412,21 @@ def _meta(model: nn.Module, history: list[dict[str, float]], best_epoch: int, co
 
 # ----------------------------------------------------------------------------- dataset folders
 def load_datasets(folders: str | Path | Sequence[str | Path],
-                  drop_bare_views: bool = False) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]]]:
+                  bare_views: str = "keep") -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]]]:
     """Images and labels of one or more dataset folders, concatenated, and each folder's manifest summary.
 
     A curated split (:mod:`usan_gym.datasets.images`) and drive frames (:mod:`usan_gym.datasets.drive_frames`)
-    can be mixed; all must have the same image size. ``drop_bare_views`` leaves out the drive frames that
-    show nothing of a region their episode never leaves (:func:`usan_gym.views.uninformative_frames`:
-    label noise, the same bare wall in every room); a folder without content shares keeps every frame. Each
-    summary counts the frames left out as ``dropped``.
+    can be mixed; all must have the same image size. ``bare_views`` says what becomes of the drive frames that
+    show nothing of a region their episode never leaves (:func:`usan_gym.views.uninformative_frames`: the same
+    bare wall in every room, so their region label is label noise): "keep" them, "drop" them, or label them
+    :data:`UNSURE` ("unsure": the network is taught the uniform distribution there). A folder without content
+    shares keeps every frame and label. Each summary counts the frames so treated as ``dropped`` or ``unsure``.
 
     Raises:
-        ValueError: When the folders hold images of different sizes or no folder is given.
+        ValueError: When the folders hold images of different sizes, no folder is given or the mode is unknown.
     """
+    if bare_views not in BARE_VIEW_MODES:
+        raise ValueError(f"bare_views must be one of {BARE_VIEW_MODES}, got {bare_views!r}")
     paths = [folders] if isinstance(folders, str | Path) else list(folders)
     if not paths:
         raise ValueError("no dataset folder given")
@@ -394,24 +434,28 @@ def load_datasets(folders: str | Path | Sequence[str | Path],
     shapes = {ds.images.shape[1:] for ds in sets}
     if len(shapes) != 1:
         raise ValueError(f"datasets {[str(p) for p in paths]} have different image shapes {sorted(shapes)}")
-    keep = [_kept_frames(ds, drop_bare_views) for ds in sets]
+    bare = [_bare_frames(ds) if bare_views != "keep" else np.zeros(len(ds), dtype=bool) for ds in sets]
+    keep = [~b if bare_views == "drop" else np.ones(len(b), dtype=bool) for b in bare]
+    labels = [np.where(b, UNSURE, ds.labels) if bare_views == "unsure" else ds.labels
+              for ds, b in zip(sets, bare, strict=True)]
     summary = [{"folder": str(p), "size": int(k.sum()), "dropped": int((~k).sum()),
+                "unsure": int(b.sum()) if bare_views == "unsure" else 0,
                 **{key: ds.manifest.get(key) for key in ("split", "counts", "seeds", "generator_version")}}
-               for p, ds, k in zip(paths, sets, keep, strict=True)]
+               for p, ds, k, b in zip(paths, sets, keep, bare, strict=True)]
     return (np.concatenate([ds.images[k] for ds, k in zip(sets, keep, strict=True)]),
-            np.concatenate([ds.labels[k] for ds, k in zip(sets, keep, strict=True)]), summary)
+            np.concatenate([y[k] for y, k in zip(labels, keep, strict=True)]), summary)
 
 
-def _kept_frames(ds: Any, drop_bare_views: bool) -> np.ndarray:
-    """Bool (N,): the frames of ``ds`` that train (all, or all but the uninformative drive frames)."""
-    if not drop_bare_views or ds.shares is None:
-        return np.ones(len(ds), dtype=bool)
-    return ~uninformative_frames(ds.labels, ds.shares, ds.seeds, ds.classes)
+def _bare_frames(ds: Any) -> np.ndarray:
+    """Bool (N,): the uninformative drive frames of ``ds`` (none for a folder without content shares)."""
+    if ds.shares is None:
+        return np.zeros(len(ds), dtype=bool)
+    return uninformative_frames(ds.labels, ds.shares, ds.seeds, ds.classes)
 
 
 def train_context_files(train_dir: str | Path | Sequence[str | Path], val_dir: str | Path | Sequence[str | Path],
                         out: str | Path, config: ContextTrainConfig | None = None,
-                        init: str | Path | None = None, drop_bare_views: bool = False) -> ContextTrainResult:
+                        init: str | Path | None = None, bare_views: str = "keep") -> ContextTrainResult:
     """Train on dataset folders, write the checkpoint ``out`` and its card ``out`` with suffix ``.json``.
 
     The checkpoint is rewritten at every better epoch (a stopped run keeps its best one). Its final meta
@@ -425,14 +469,15 @@ def train_context_files(train_dir: str | Path | Sequence[str | Path], val_dir: s
         out: Checkpoint file (.pt).
         config: The run's settings.
         init: A checkpoint to continue from (same input size and fc widths), or None.
-        drop_bare_views: Leave the uninformative drive frames out of the training folders (:func:`load_datasets`);
-            the validation folders keep every frame, so runs with and without stay comparable.
+        bare_views: "keep", "drop" or "unsure": what becomes of the uninformative drive frames of the training
+            folders (:func:`load_datasets`); the validation folders keep every frame and label, so runs with
+            each mode stay comparable.
 
     Returns:
         The result, with ``wall_s`` set.
     """
     config = config or ContextTrainConfig()
-    train_images, train_labels, train_sets = load_datasets(train_dir, drop_bare_views)
+    train_images, train_labels, train_sets = load_datasets(train_dir, bare_views)
     val_images, val_labels, val_sets = load_datasets(val_dir)
     init_model, init_meta = (None, {}) if init is None else load_checkpoint(init, input_size=int(train_images.shape[1]))
     t0 = time.perf_counter()
@@ -447,7 +492,7 @@ def train_context_files(train_dir: str | Path | Sequence[str | Path], val_dir: s
                         "best_epoch": init_meta.get("best_epoch"),
                         "val_accuracy": init_meta.get("metrics", {}).get("val_accuracy")}
     meta["data"] = {"train": train_sets, "val": val_sets, "train_size": int(len(train_labels)),
-                    "val_size": int(len(val_labels)), "drop_bare_views": bool(drop_bare_views)}
+                    "val_size": int(len(val_labels)), "bare_views": bare_views}
     meta["metrics"]["val"] = evaluate(result.model, val_images, val_labels)
     path = save_checkpoint(result.model, meta, out)
     path.with_suffix(".json").write_text(json.dumps({"meta": meta, "history": result.history}, indent=2) + "\n")
