@@ -43,29 +43,29 @@ perception:
 context_filter:
   dwell_time: 14.0           # [s] expected time in one region: switch probability per frame = 0.2 s / 14 s
                              # (measured: 13.9 s, the MultiContext tours of drive frames seed 1)
-  floor: 0.01                # smallest P(observation | context) (< 1 / 20 with four edges): no single frame rules a context out
-  evidence_weight: 0.15      # each frame counts 0.15 of an independent look (tempered likelihood)
-  confidence_edges: [0.5, 0.7, 0.9, 0.99]  # the observation is the CNN's label and the bin of its top probability
-                             # (< 0.5, 0.5-0.7, 0.7-0.9, 0.9-0.99, >= 0.99): each read weighs what it is measured to be worth
+  floor: 0.01                # smallest P(observation | context) (< 1 / 8 with one edge): no single frame rules a context out
+  evidence_weight: 0.1       # each frame counts 0.1 of an independent look (tempered likelihood)
+  confidence_edges: [0.9]    # the observation is the CNN's label and the bin of its top probability
+                             # (< 0.9, >= 0.9): each read weighs what it is measured to be worth
   # edges and weight chosen together on drive frames seed 1 (data seeds, never the measurement seeds) by
   # usan-gym eval-context --data DRIVE_VAL --tune-filter, 2-fold by episode (the confusion fitted on half the
   # episodes, the other half filtered): of edges none, [0.9],
   # [0.8, 0.95], [0.7, 0.95], [0.6, 0.8, 0.95], [0.5, 0.7, 0.9, 0.99] and weights 0.05-1.0, the best filtered
-  # accuracy on all frames whose tours change label at most 1.5x as often as the truth: all frames 0.927, tours
-  # 0.851, Other 0.987, 3.8 changes a minute against 3.3 ([0.9] at 0.15: 0.9235; the label alone at its best
-  # weight, 0.1: 0.919, 0.848, 0.957). Slowest switch on a real change read at >= 0.99: 14 frames (2.8 s); the
-  # fastest, 6 frames: a stray frame or two never switch.
+  # accuracy on all frames whose tours change label at most 1.5x as often as the truth: all frames 0.945, tours
+  # 0.863, Other 0.995, 4.2 changes a minute against 3.3 ([0.5, 0.7, 0.9, 0.99] at 0.15: 0.938; the label alone
+  # at its best weight, 0.1: 0.937, 0.875). Slowest switch on a real change read at >= 0.9: 12 frames
+  # (2.4 s); the fastest, 9 frames: a stray frame or two never switch.
   # P(CNN label, bin | true context) on drive frames: rows true, columns label x bin, label-major (art_gallery
-  # < 0.5, art_gallery 0.5-0.7, ..., art_gallery >= 0.99, hallway < 0.5, ...), contexts in the order
+  # < 0.9, art_gallery >= 0.9, hallway < 0.9, ...), contexts in the order
   # art_gallery, hallway, other, vending_machine (counts; rows are normalized). Measured for the shipped CNN:
-  # usan-gym eval-context --data DRIVE_VAL --json --confidence-edges 0.5 0.7 0.9 0.99, DRIVE_VAL = usan-gym dataset
+  # usan-gym eval-context --data DRIVE_VAL --json --confidence-edges 0.9, DRIVE_VAL = usan-gym dataset
   # drive-frames --goal-seeker 3 --dwa 3 --usan 1 --seed 1 --frame-every 2 --max-steps 900 (the current scenes:
-  # 3266 frames, data seeds). Its label-only confusion: [[743, 49, 29, 52], [6, 860, 13, 28], [15, 42, 527, 98],
-  # [43, 36, 101, 624]].
-  confusion: [[29, 53, 85, 103, 473, 30, 14, 4, 1, 0, 14, 12, 2, 1, 0, 21, 13, 16, 2, 0],
-              [1, 5, 0, 0, 0, 16, 29, 52, 44, 719, 9, 4, 0, 0, 0, 23, 4, 1, 0, 0],
-              [5, 5, 2, 3, 0, 34, 7, 1, 0, 0, 42, 130, 159, 151, 45, 27, 39, 21, 11, 0],
-              [26, 9, 3, 5, 0, 29, 6, 1, 0, 0, 29, 35, 32, 5, 0, 57, 94, 95, 77, 301]]
+  # 3266 frames, data seeds). Its label-only confusion: [[741, 26, 40, 66], [2, 859, 15, 31], [26, 6, 589, 61],
+  # [36, 29, 131, 608]].
+  confusion: [[148, 593, 24, 2, 39, 1, 66, 0],
+              [2, 0, 88, 771, 15, 0, 31, 0],
+              [23, 3, 6, 0, 432, 157, 61, 0],
+              [33, 3, 29, 0, 131, 0, 254, 354]]
 zones:                       # activity zones (perception)
   attending_distance: 3.2    # [m] a person within this of a tracked artwork / vending machine attends to it
   object_half_width: 0.7     # [m] half width of the zone's trapezoid at the object

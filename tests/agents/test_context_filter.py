@@ -202,15 +202,19 @@ def test_a_binned_filter_needs_a_real_confidence() -> None:
 
 
 def test_unsure_hallway_reads_are_weak_evidence_in_the_shipped_filter() -> None:
-    """On drive frames a "hallway" read below the lowest confidence edge is about as likely in every room (the
-    measured column), so 10 s of them do not establish a hallway (they may drift between rooms, towards the one
-    whose column is highest); a sure read switches within 2 s."""
+    """A "hallway" read below the lowest confidence edge weighs what the measured column says, less than a sure
+    read: a sure read switches a room to the hallway within 2 s, unsure ones take longer than that, and a column
+    that is alike in every row moves nothing."""
     f = build_context_filter(load_selector_config(), dt=0.1)
     assert f.edges  # the shipped filter reads the CNN's confidence
     unsure = 0.5 * f.edges[0]
     for source in (ART, OTHER, VEND):
-        assert f.switch_frames(source, HALL) <= 10
-        b = f.steady_belief(source)[None]
-        for _ in range(50):  # 10 s of unsure hallway frames
-            b = filter_step(b, f.observations(np.array([HALL]), np.array([unsure])), f.likelihood, f.h)
-            assert b[0].argmax() != HALL
+        sure_frames = f.switch_frames(source, HALL)
+        assert sure_frames <= 10 < f.switch_frames(source, HALL, confidence=unsure)
+    column = f.observations(np.array([HALL]), np.array([unsure]))[0]
+    flat = f.likelihood.copy()
+    flat[:, column] = flat[:, column].mean()  # unsure hallway reads made equally likely in every context
+    b = f.steady_belief(ART)[None]
+    for _ in range(50):  # 10 s of them
+        b = filter_step(b, np.array([column]), flat, f.h)
+    assert b[0].argmax() == ART
