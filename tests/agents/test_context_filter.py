@@ -209,8 +209,7 @@ def test_unsure_hallway_reads_are_weak_evidence_in_the_shipped_filter() -> None:
     assert f.edges  # the shipped filter reads the CNN's confidence
     unsure = 0.5 * f.edges[0]
     for source in (ART, OTHER, VEND):
-        sure_frames = f.switch_frames(source, HALL)
-        assert sure_frames <= 10 < f.switch_frames(source, HALL, confidence=unsure)
+        assert f.switch_frames(source, HALL) <= 10 < f.switch_frames(source, HALL, confidence=unsure)
     column = f.observations(np.array([HALL]), np.array([unsure]))[0]
     flat = f.likelihood.copy()
     flat[:, column] = flat[:, column].mean()  # unsure hallway reads made equally likely in every context

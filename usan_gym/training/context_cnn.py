@@ -434,23 +434,23 @@ def load_datasets(folders: str | Path | Sequence[str | Path],
     shapes = {ds.images.shape[1:] for ds in sets}
     if len(shapes) != 1:
         raise ValueError(f"datasets {[str(p) for p in paths]} have different image shapes {sorted(shapes)}")
-    bare = [_bare_frames(ds) if bare_views != "keep" else np.zeros(len(ds), dtype=bool) for ds in sets]
-    keep = [~b if bare_views == "drop" else np.ones(len(b), dtype=bool) for b in bare]
-    labels = [np.where(b, UNSURE, ds.labels) if bare_views == "unsure" else ds.labels
-              for ds, b in zip(sets, bare, strict=True)]
-    summary = [{"folder": str(p), "size": int(k.sum()), "dropped": int((~k).sum()),
-                "unsure": int(b.sum()) if bare_views == "unsure" else 0,
+    parts = [_training_part(ds, bare_views) for ds in sets]
+    summary = [{"folder": str(p), "size": len(labels), "dropped": len(ds) - len(labels),
+                "unsure": int(np.sum(labels == UNSURE)),
                 **{key: ds.manifest.get(key) for key in ("split", "counts", "seeds", "generator_version")}}
-               for p, ds, k, b in zip(paths, sets, keep, bare, strict=True)]
-    return (np.concatenate([ds.images[k] for ds, k in zip(sets, keep, strict=True)]),
-            np.concatenate([y[k] for y, k in zip(labels, keep, strict=True)]), summary)
+               for p, ds, (_, labels) in zip(paths, sets, parts, strict=True)]
+    return (np.concatenate([images for images, _ in parts]),
+            np.concatenate([labels for _, labels in parts]), summary)
 
 
-def _bare_frames(ds: Any) -> np.ndarray:
-    """Bool (N,): the uninformative drive frames of ``ds`` (none for a folder without content shares)."""
-    if ds.shares is None:
-        return np.zeros(len(ds), dtype=bool)
-    return uninformative_frames(ds.labels, ds.shares, ds.seeds, ds.classes)
+def _training_part(ds: Any, bare_views: str) -> tuple[np.ndarray, np.ndarray]:
+    """Images and labels of one folder under a :data:`BARE_VIEW_MODES` mode (see :func:`load_datasets`)."""
+    if bare_views == "keep" or ds.shares is None:
+        return ds.images, ds.labels
+    bare = uninformative_frames(ds.labels, ds.shares, ds.seeds, ds.classes)
+    if bare_views == "drop":
+        return ds.images[~bare], ds.labels[~bare]
+    return ds.images, np.where(bare, UNSURE, ds.labels)
 
 
 def train_context_files(train_dir: str | Path | Sequence[str | Path], val_dir: str | Path | Sequence[str | Path],
