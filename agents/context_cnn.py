@@ -357,11 +357,15 @@ class ContextClassifier:
         x = resize(to_tensor(img), self.model.input_size)
         return self.model.predict_proba(x)[0].numpy().astype(np.float64)
 
-    def predict(self, image: np.ndarray) -> tuple[Context, np.ndarray]:
-        """Context and probabilities (C,): the filter's belief after this frame (the CNN's without a filter)."""
+    def predict(self, image: np.ndarray, doorway_gap: float | None = None) -> tuple[Context, np.ndarray]:
+        """Context and probabilities (C,): the filter's belief after this frame (the CNN's without a filter).
+
+        ``doorway_gap`` [m]: the frame's doorway gap, for a filter whose transitions follow doorways
+        (:meth:`~usan_gym.agents.context_filter.ContextFilter.update`).
+        """
         probs = self.probabilities(image)
         if self.context_filter is not None:
-            probs = self.context_filter.update(int(np.argmax(probs)), float(np.max(probs)))
+            probs = self.context_filter.update(int(np.argmax(probs)), float(np.max(probs)), doorway_gap)
         return self.classes[int(np.argmax(probs))], probs
 
 

@@ -4,7 +4,8 @@ One call of :meth:`Perception.perceive` per control step, from observations only
 
 * odometry: the ``velocity`` observation integrated (the motion of the step that just ended);
 * visual context: the robot camera -> the context CNN (every ``perception.cnn_every`` steps) -> its
-  context filter's belief over the four contexts (:mod:`~usan_gym.agents.context_filter`);
+  context filter's belief over the four contexts (:mod:`~usan_gym.agents.context_filter`), whose
+  transitions follow the laser's doorway gap (the least over the steps since the previous CNN frame);
 * formation: tracked people -> single-linkage groups -> the largest one -> circularity and linearity
   -> the linear SVM -> queue / O-formation (with its O-space circle);
 * objects and activity zones: camera detections + laser -> artwork / vending machine points (tracked
@@ -23,6 +24,7 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 
 from usan_gym.agent import SensorSpec
+from usan_gym.agents.context_filter import doorway_gap
 from usan_gym.agents.formation import FormationClassifier, group_people, queue_core
 from usan_gym.agents.localization import ObjectTracker, integrate_odometry
 from usan_gym.agents.scene import PerceivedGroup, scan_to_points
@@ -37,8 +39,12 @@ CONTEXT_SOURCES: tuple[str, ...] = ("perceived", "oracle")
 class VisualClassifier(Protocol):
     """What perception needs of the visual context classifier (the shipped CNN is one)."""
 
-    def predict(self, image: np.ndarray) -> tuple[Context, np.ndarray]:
-        """The (filtered) context of one camera image and the class probabilities (4,)."""
+    def predict(self, image: np.ndarray, doorway_gap: float | None = None) -> tuple[Context, np.ndarray]:
+        """The (filtered) context of one camera image and the class probabilities (4,).
+
+        ``doorway_gap`` [m]: the least doorway gap since the previous image (a filter with a doorway model
+        needs it; others ignore it).
+        """
         ...
 
     def reset(self) -> None:
@@ -305,6 +311,7 @@ class Perception:
         self._step = 0
         self._odom = np.zeros(3)
         self._visual = (Context.OTHER, 0.0, np.full(4, 0.25))
+        self._doorway_gap = np.inf  # the least doorway gap since the last CNN frame [m]
 
     def perceive(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> Percept:
         """One step's percept (``info`` is read by the oracle only)."""
@@ -332,9 +339,14 @@ class Perception:
         if self.context_source == "oracle":
             ctx = Context(info.get("visual_context", Context.OTHER.value))
             return ctx, 1.0, np.eye(len(VISUAL_CONTEXTS))[VISUAL_CONTEXTS.index(ctx)]
+        if "scan" in obs:
+            gap = float(doorway_gap(np.asarray(obs["scan"]), self.sensors.scan_fov)[0])
+            self._doorway_gap = min(self._doorway_gap, gap)
         if self._step % self.config.perception.cnn_every == 0 and "image" in obs:
-            ctx, probs = self.context_classifier.predict(np.asarray(obs["image"]))
+            gap = self._doorway_gap if np.isfinite(self._doorway_gap) else None  # None: no scan seen
+            ctx, probs = self.context_classifier.predict(np.asarray(obs["image"]), doorway_gap=gap)
             self._visual = (ctx, float(np.max(probs)), np.asarray(probs, dtype=np.float64))
+            self._doorway_gap = np.inf
         return self._visual
 
     def _group_context(self, obs: Mapping[str, np.ndarray], info: Mapping[str, Any]

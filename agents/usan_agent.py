@@ -31,7 +31,7 @@ from usan_gym.agent import BaseAgent, SensorSpec
 from usan_gym.types import RobotLimits
 
 from .context_cnn import ContextClassifier
-from .context_filter import ContextFilter
+from .context_filter import ContextFilter, Doorway
 from .formation import FormationClassifier
 from .objectives import ObjectiveParams
 from .perception import CONTEXT_SOURCES, Percept, Perception, VisualClassifier
@@ -49,8 +49,9 @@ METHODS: tuple[str, ...] = ("paccet", "weighted_sum")
 def build_context_filter(config: UsanConfig, dt: float) -> ContextFilter:
     """The context filter of ``config.context_filter``, one frame per ``perception.cnn_every`` steps of ``dt`` [s]."""
     cf = config.context_filter
+    doorway = None if cf.doorway is None else Doorway(cf.doorway.max_gap, cf.doorway.hold, cf.doorway.dwell_time)
     return ContextFilter(cf.confusion, config.perception.cnn_every * dt, cf.dwell_time, cf.floor, cf.evidence_weight,
-                         cf.confidence_edges)
+                         cf.confidence_edges, doorway)
 
 
 def build_scene(percept: Percept, route: Route, objectives: tuple[str, ...],

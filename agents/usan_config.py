@@ -89,12 +89,27 @@ def _check_confusion(rows: tuple[tuple[float, ...], ...]) -> tuple[tuple[float, 
     return rows
 
 
+class DoorwayConfig(AgentModel):
+    """The context filter's doorway transition model (:class:`usan_gym.agents.context_filter.Doorway`)."""
+
+    max_gap: PositiveFloat
+    """The robot is in a doorway where its doorway gap (nearest return 45-135 deg off the heading on the left
+    plus the same on the right) is below this [m]."""
+    hold: PositiveFloat
+    """The doorway hazard holds this long after the last doorway frame [s]."""
+    dwell_time: PositiveFloat
+    """Expected time to a region change while near a doorway [s]: the hazard there is
+    ``cnn_every * dt / dwell_time``."""
+
+
 class ContextFilterConfig(AgentModel):
     """The discrete Bayes filter over the visual contexts (:mod:`usan_gym.agents.context_filter`)."""
 
     dwell_time: PositiveFloat = 14.0
-    """Expected time the robot stays in one region [s]; the per-frame switch probability is
-    ``cnn_every * dt / dwell_time``."""
+    """Expected time the robot stays in one region [s] (with ``doorway``: away from doorways); the per-frame
+    switch probability is ``cnn_every * dt / dwell_time``."""
+    doorway: DoorwayConfig | None = None
+    """Regions change at doorways: the hazard follows the laser's doorway gap (None: one hazard everywhere)."""
     evidence_weight: Annotated[float, Field(gt=0, le=1)] = 1.0
     """Weight of one CNN frame's evidence in (0, 1]: 1 / (frames per independent look), since consecutive
     drive frames repeat the same view (1 = every frame an independent observation)."""

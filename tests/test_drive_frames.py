@@ -46,7 +46,7 @@ def test_frames_record_what_they_show_of_their_region(frames, tmp_path: Path) ->
     """Each frame's content shares come from its own segmentation buffer and survive a save and load."""
     ds = frames
     assert ds.shares.shape == (len(ds), 3) and np.all((ds.shares >= 0) & (ds.shares <= 1))
-    assert ds.manifest["generator_version"] == "drive-3"
+    assert ds.manifest["generator_version"] == "drive-4"
     gallery = np.array([n.endswith("ArtGallery-v0") for n in ds.manifest["sources"]])[ds.sources]
     assert ds.shares[gallery, 0].max() > DRIVE_MIN_SHARE  # an artwork is in view at some point
     assert np.all(ds.shares[gallery, 1] == 0)  # and never a vending machine (the gallery has none)
@@ -54,6 +54,20 @@ def test_frames_record_what_they_show_of_their_region(frames, tmp_path: Path) ->
     assert np.array_equal(back.shares, ds.shares)
     bad = ImageDataset(ds.images, ds.labels, ds.seeds, ds.poses, ds.sources, ds.manifest, ds.shares[:, :2])
     with pytest.raises(ValueError, match="shares must be"):
+        load_dataset(save_dataset(bad, tmp_path / "bad"))
+
+
+def test_frames_record_the_doorway_gap_the_filter_sees(frames, tmp_path: Path) -> None:
+    """Each frame stores its doorway gap; in the tour's corridor (2-3 m wide, no door near the start) it reads
+    about the corridor's width; the gaps survive a save and load, and bad ones are refused."""
+    ds = frames
+    assert ds.gaps.shape == (len(ds),) and np.all(ds.gaps > 0)
+    tour = np.array([n.endswith("MultiContext-v0") for n in ds.manifest["sources"]])[ds.sources]
+    assert np.all((ds.gaps[tour] > 1.9) & (ds.gaps[tour] < 3.2)), ds.gaps[tour]
+    back = load_dataset(save_dataset(ds, tmp_path / "d"))
+    assert np.array_equal(back.gaps, ds.gaps)
+    bad = ImageDataset(ds.images, ds.labels, ds.seeds, ds.poses, ds.sources, ds.manifest, ds.shares, -ds.gaps)
+    with pytest.raises(ValueError, match="gaps must be"):
         load_dataset(save_dataset(bad, tmp_path / "bad"))
 
 

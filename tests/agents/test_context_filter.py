@@ -7,11 +7,14 @@ import pytest
 
 from usan_gym.agents.context_filter import (
     ContextFilter,
+    Doorway,
     check_confidence_edges,
     confidence_confusion,
+    doorway_gap,
     filter_sequences,
     filter_step,
     hazard,
+    near_doorway,
     observation_index,
     observation_model,
 )
@@ -217,3 +220,70 @@ def test_unsure_hallway_reads_are_weak_evidence_in_the_shipped_filter() -> None:
     for _ in range(50):  # 10 s of them
         b = filter_step(b, np.array([column]), flat, f.h)
     assert b[0].argmax() == ART
+
+
+def _scan(left: float = 10.0, right: float = 10.0, front: float = 10.0) -> np.ndarray:
+    """A 271-beam, 270 deg scan: ``left`` / ``right`` on the beams 45-135 deg off the heading, ``front`` ahead."""
+    bearings = np.linspace(-135.0, 135.0, 271)
+    scan = np.full(271, front)
+    scan[(bearings >= 45) & (bearings <= 135)] = left
+    scan[(bearings <= -45) & (bearings >= -135)] = right
+    return scan
+
+
+def test_the_doorway_gap_adds_the_nearest_returns_on_each_side() -> None:
+    fov = np.radians(270.0)
+    assert doorway_gap(_scan(0.72, 0.72, front=0.3), fov) == pytest.approx([1.44])  # a door; what is ahead is not
+    scans = np.stack([_scan(1.0, 1.5), _scan(0.7, 10.0)])
+    scans[0, 200] = 0.4  # one near return on the left (a jamb at 65 deg)
+    assert doorway_gap(scans, fov) == pytest.approx([1.9, 10.7])
+    with pytest.raises(ValueError, match="45-135 deg"):
+        doorway_gap(np.full(61, 5.0), np.radians(60.0))  # a 60 deg scan sees nothing to its sides
+
+
+def test_near_doorway_holds_after_a_doorway_frame_and_not_across_episodes() -> None:
+    gaps = np.array([3.0, 1.4, 3.0, 3.0, 3.0, 1.5, 3.0, 3.0])
+    assert near_doorway(gaps, 1.6, 2).tolist() == [False, True, True, False, False, True, True, False]
+    assert near_doorway(gaps, 1.6, 1).tolist() == [False, True, False, False, False, True, False, False]
+    # an episode starting at frame 2 does not inherit the doorway of frame 1
+    assert near_doorway(gaps, 1.6, 3, np.array([0, 2])).tolist() == [False, True, False, False, False, True, True,
+                                                                     True]
+
+
+def test_a_doorway_model_switches_fast_at_doors_and_holds_in_rooms() -> None:
+    """Against one hazard everywhere, a doorway's hazard switches sooner and a room's holds a wrong run longer."""
+    plain = ContextFilter(DRIVE_CONFUSION, 0.2, 14.0, evidence_weight=0.3)
+    door = ContextFilter(DRIVE_CONFUSION, 0.2, 600.0, evidence_weight=0.3, doorway=Doorway(1.6, 1.0, 3.0))
+    assert door.hold_frames == 5 and door.door_h == pytest.approx(0.2 / 3.0) and door.h == pytest.approx(0.2 / 600)
+    fast, slow = door.switch_frames(HALL, ART, at_doorway=True), door.switch_frames(HALL, ART)
+    assert fast < plain.switch_frames(HALL, ART) < slow
+
+
+def test_doorway_filter_updates_match_the_replayed_sequences() -> None:
+    """The agent's frame-by-frame beliefs with gaps are the drive measurement's replay with per-frame hazards."""
+    f = ContextFilter(DRIVE_CONFUSION, 0.2, 600.0, evidence_weight=0.5, doorway=Doorway(1.6, 1.0, 3.0))
+    rng = np.random.default_rng(3)
+    labels, gaps = rng.integers(0, 4, 60), rng.choice([1.4, 2.5, 3.0], 60, p=[0.1, 0.45, 0.45])
+    starts = np.array([0, 33])
+    batch = filter_sequences(labels, f.likelihood, f.hazards(gaps, starts), starts)
+    one = []
+    for lo, hi in ((0, 33), (33, 60)):
+        f.reset()
+        one += [f.update(z, doorway_gap=g) for z, g in zip(labels[lo:hi], gaps[lo:hi], strict=True)]
+    assert np.allclose(batch, np.array(one))
+    # a constant hazard array is the scalar hazard
+    assert np.allclose(filter_sequences(labels, f.likelihood, np.full(60, f.h), starts),
+                       filter_sequences(labels, f.likelihood, f.h, starts))
+
+
+def test_a_doorway_filter_needs_the_gap() -> None:
+    f = ContextFilter(DRIVE_CONFUSION, 0.2, 600.0, doorway=Doorway(1.6, 1.0, 3.0))
+    with pytest.raises(ValueError, match="doorway_gap"):
+        f.update(ART)
+    with pytest.raises(ValueError, match="doorway_gap"):
+        f.update(ART, doorway_gap=float("nan"))
+    with pytest.raises(ValueError, match="doorway gap"):
+        f.hazards(None)
+    with pytest.raises(ValueError, match="must be positive"):
+        Doorway(1.6, 0.0, 3.0)
+    assert _filter().hazards(None) == _filter().h  # no model: one hazard, no gap needed

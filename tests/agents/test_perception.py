@@ -30,9 +30,11 @@ class FakeCnn:
 
     def __init__(self, context: Context = Context.HALLWAY, p: float = 0.9) -> None:
         self.context, self.p, self.calls, self.resets = context, p, 0, 0
+        self.gaps: list[float | None] = []
 
-    def predict(self, image: np.ndarray) -> tuple[Context, np.ndarray]:
+    def predict(self, image: np.ndarray, doorway_gap: float | None = None) -> tuple[Context, np.ndarray]:
         self.calls += 1
+        self.gaps.append(doorway_gap)
         probs = np.full(4, (1.0 - self.p) / 3)
         probs[VISUAL_CONTEXTS.index(self.context)] = self.p
         return self.context, probs
@@ -130,6 +132,18 @@ def test_perceived_context_runs_the_cnn_every_n_steps_and_holds_it() -> None:
     assert all(p.visual_context is Context.HALLWAY and p.visual_confidence == pytest.approx(0.9) for p in percepts)
     blind = _perception("perceived", FakeCnn()).perceive(_obs(image=False), {})
     assert blind.visual_context is Context.OTHER and blind.visual_confidence == 0.0  # no image, no context
+
+
+def test_the_cnn_gets_the_least_doorway_gap_since_its_last_frame() -> None:
+    """A door passed between two CNN frames reaches the filter: the gap is the least over the steps since."""
+    cnn = FakeCnn()
+    perception = _perception("perceived", cnn)
+    door = _obs()
+    door["scan"][[45, 225]] = 0.72  # beams 90 deg to the right and to the left: jambs 0.72 m away
+    for obs in (_obs(), door, _obs(), _obs(image=False), _obs()):
+        perception.perceive(obs, {})
+    # frames at steps 0, 2, 4: step 0 open (10 m each side), the door at step 1, steps 3-4 open again
+    assert cnn.gaps == [pytest.approx(20.0), pytest.approx(1.44), pytest.approx(20.0)]
 
 
 def test_perceived_group_needs_a_confident_svm() -> None:

@@ -8,7 +8,7 @@ import torch
 
 from usan_gym.agents.context_cnn import ContextCNN
 from usan_gym.agents.selector import load_selector_config
-from usan_gym.experiments.filter_tuning import TOUR_ENV, sweep_context_filter, tune_context_filter
+from usan_gym.experiments.filter_tuning import TOUR_ENV, doorway_hazards, sweep_context_filter, tune_context_filter
 
 
 def _drives(seed: int = 0) -> tuple[np.ndarray, np.ndarray, list[dict]]:
@@ -72,3 +72,46 @@ def test_the_sweep_refuses_what_it_cannot_measure() -> None:
         sweep_context_filter(probs[:180], truth[:180], episodes[:4], 0.2, config, folds=3)
     with pytest.raises(ValueError, match="no candidate"):
         sweep_context_filter(probs, truth, episodes, 0.2, config, [()], [1.0], max_change_ratio=0.0)
+
+
+def test_doorway_hazards_count_changes_near_and_away_from_doors() -> None:
+    truth = np.array([0, 0, 1, 1, 1, 1, 2, 2])
+    near = np.array([False, True, True, False, False, False, False, False])
+    starts = np.array([0, 6])  # the 1 -> 2 step is an episode cut, not a change
+    assert doorway_hazards(truth, near, starts) == pytest.approx(((1 + 1) / (2 + 2), (0 + 1) / (6 + 2)))
+    rows = np.arange(8) >= 4  # the second half's frames only
+    assert doorway_hazards(truth, near, starts, rows) == pytest.approx((1 / 2, 1 / 6))
+
+
+def _door_gaps(truth: np.ndarray, episodes: list[dict]) -> np.ndarray:
+    """Doorway gaps: a door (1.4 m) on the 3 frames either side of each tour's change, 3 m elsewhere."""
+    gaps = np.full(len(truth), 3.0)
+    change = np.flatnonzero(truth[1:] != truth[:-1]) + 1
+    starts = np.cumsum([0] + [e["frames"] for e in episodes[:-1]])
+    for c in change[~np.isin(change, starts)]:
+        gaps[c - 3:c + 3] = 1.4
+    return gaps
+
+
+def test_the_sweep_fits_a_doorway_model_that_wins_where_changes_happen_at_doors() -> None:
+    """Wrong reads come in bursts mid-room and the context changes at doors: the doorway model beats one hazard."""
+    _, truth, episodes = _drives()
+    probs = _cnn_like(truth)
+    rng = np.random.default_rng(4)
+    for lo in rng.choice(np.flatnonzero(truth == 1)[:40], 2):  # two 8-frame runs of sure 'other' reads
+        probs[lo:lo + 8] = [0.01, 0.01, 0.97, 0.01]
+    gaps = _door_gaps(truth, episodes)
+    config = load_selector_config()
+    out = sweep_context_filter(probs, truth, episodes, 0.2, config, [(0.9,)], [0.3, 0.5], gaps=gaps,
+                               doorways=[None, (1.6, 1.0)], max_change_ratio=1e6)
+    assert len(out["rows"]) == 4 and [r["doorway"] is None for r in out["rows"]] == [True, True, False, False]
+    door = out["chosen"]["doorway"]
+    assert door is not None and door["max_gap"] == 1.6 and door["hold"] == 1.0
+    assert door["dwell_time"] < config.context_filter.dwell_time < door["room_dwell_time"]
+    best_plain = max(r["accuracy"] for r in out["rows"] if r["doorway"] is None)
+    assert out["chosen"]["accuracy"] > best_plain
+    without = sweep_context_filter(probs, truth, episodes, 0.2, config, [(0.9,)], [0.3], doorways=[None, (1.6, 1.0)],
+                                   max_change_ratio=1e6)
+    assert [r["doorway"] for r in without["rows"]] == [None]  # no gaps: no doorway model to try
+    with pytest.raises(ValueError, match="one value per frame"):
+        sweep_context_filter(probs, truth, episodes, 0.2, config, gaps=gaps[:-1])

@@ -10,7 +10,7 @@
 * ``usan-gym eval-context [--model FILE] --data DIR [--json] [--confidence-edges P ...]`` prints the paper's
   Table II layout (precision, recall, F1 per class, overall accuracy) and saves a confusion-matrix PNG (with
   edges, also the counts by label and confidence bin that the context filter reads); with ``--tune-filter`` on
-  a drive-frames set it chooses the filter's confidence edges and evidence weight instead;
+  a drive-frames set it chooses the filter's confidence edges, evidence weight and doorway model instead;
 * ``usan-gym eval-context --drive [--envs ...] [--drivers ...] [--episodes N] [--seed S] [--json]`` drives
   episodes (development seeds 500000..) and scores every CNN frame raw and after the context filter
   (:func:`usan_gym.experiments.perception.measure_drive_context`).
@@ -139,8 +139,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     help="--data: also count frames by the CNN's label and top-probability bin (edges in (0, 1)): "
                          "the context filter's confusion for context_filter.confidence_edges")
     ev.add_argument("--tune-filter", action="store_true",
-                    help="--data (a drive-frames set of data seeds): choose the context filter's confidence edges "
-                         "and evidence weight, k-fold by episode (usan_gym.experiments.filter_tuning)")
+                    help="--data (a drive-frames set of data seeds): choose the context filter's confidence edges, "
+                         "evidence weight and doorway model, k-fold by episode (usan_gym.experiments.filter_tuning)")
     ev.add_argument("--png", default=None, help="confusion-matrix PNG (default DATA/confusion.png)")
     ev.add_argument("--title", default=None, help="figure title")
     ev.add_argument("--json", action="store_true", help="print one JSON object")
@@ -251,22 +251,34 @@ def _tune_filter(args: argparse.Namespace, model: Any, ds: Any) -> int:
     if "episodes" not in ds.manifest:
         raise ValueError(f"{args.data} is not a drive-frames set (its manifest lists no episodes)")
     period = int(ds.manifest["frame_every"]) * SensorSpec().dt
-    result = tune_context_filter(model, ds.images, ds.labels, ds.manifest["episodes"], period, config)
+    result = tune_context_filter(model, ds.images, ds.labels, ds.manifest["episodes"], period, config, gaps=ds.gaps)
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
     print(f"{result['frames']} frames, {result['episodes']} episodes, {result['folds']}-fold by episode; "
           f"tour label changes: truth {result['truth_tour_changes_per_min']:.1f} / min, "
           f"allowed {result['max_change_ratio']}x")
-    print(f"{'edges':24s} {'weight':>6s} {'all':>6s} {'tour':>6s} {'chg/min':>8s}")
+    if ds.gaps is None:
+        print(f"{args.data} stores no doorway gaps (a drive-frames set before version 4): no doorway model tried")
+    print(f"{'doorway [m, s]':14s} {'edges':24s} {'weight':>6s} {'all':>6s} {'tour':>6s} {'chg/min':>8s}")
     for r in result["rows"]:
         tour = "-" if r["accuracy_tour"] is None else f"{r['accuracy_tour']:.3f}"
-        print(f"{str(r['edges']):24s} {r['evidence_weight']:6.3f} {r['accuracy']:6.3f} {tour:>6s} "
-              f"{r['tour_changes_per_min']:8.1f}")
+        print(f"{_doorway_name(r['doorway']):14s} {str(r['edges']):24s} {r['evidence_weight']:6.3f} "
+              f"{r['accuracy']:6.3f} {tour:>6s} {r['tour_changes_per_min']:8.1f}")
     c = result["chosen"]
-    print(f"chosen: confidence_edges {c['edges']}, evidence_weight {c['evidence_weight']} (all frames "
-          f"{c['accuracy']:.3f}); its confusion: eval-context --data {args.data} --json --confidence-edges ...")
+    print(f"chosen: confidence_edges {c['edges']}, evidence_weight {c['evidence_weight']}, doorway "
+          f"{_doorway_name(c['doorway'])} (all frames {c['accuracy']:.3f}); its confusion: eval-context --data "
+          f"{args.data} --json --confidence-edges ...")
+    if c["doorway"] is not None:
+        d = c["doorway"]
+        print(f"  context_filter.doorway: max_gap {d['max_gap']}, hold {d['hold']}, dwell_time {d['dwell_time']:.2f}; "
+              f"context_filter.dwell_time {d['room_dwell_time']:.1f} (fitted on the whole set)")
     return 0
+
+
+def _doorway_name(doorway: dict[str, float] | None) -> str:
+    """A doorway model as "max_gap, hold" ("-" for none)."""
+    return "-" if doorway is None else f"{doorway['max_gap']:g}, {doorway['hold']:g}"
 
 
 def _eval_drive(args: argparse.Namespace) -> int:

@@ -14,7 +14,8 @@ and the drive frames never share a world, and two dataset seeds (e.g. 0 for trai
 confusion) never do either. The dataset is an :class:`usan_gym.datasets.image_store.ImageDataset`
 (``split`` "drive"; ``poses`` the robot's pose, ``sources`` an index into the manifest's
 ``"driver@env"`` names; ``shares`` what each frame shows of artworks, vending machines and room
-furniture), so ``train-context`` reads it beside the curated splits. Frames keep their order within an
+furniture; ``gaps`` each frame's doorway gap, which the context filter's transitions follow), so
+``train-context`` reads it beside the curated splits. Frames keep their order within an
 episode (a filter can be replayed on them).
 
 A drive frame's label is the region it was taken in, whatever the view shows: most frames of a room show
@@ -39,7 +40,8 @@ from usan_gym.seeds import DATA, check_not_evaluation
 
 #: 2: every episode renders its own textures (version 1 showed the first episode's on later ones).
 #: 3: each frame's content shares (what it shows of its region) are stored beside its label.
-DRIVE_VERSION = 3
+#: 4: each frame's doorway gap (the laser's, what the context filter's transitions follow) is stored too.
+DRIVE_VERSION = 4
 DRIVE_ENVS: tuple[str, ...] = ("usan/Hallway-v0", "usan/ArtGallery-v0", "usan/VendingMachine-v0", "usan/Other-v0",
                                "usan/MultiContext-v0", "usan/JoinQueue-v0")
 DRIVE_BLOCK = 9 * 10**9  # offset of the drive worlds inside DATA (the image splits use [0, 5 * 10**9))
@@ -116,19 +118,19 @@ def generate_drive_frames(config: DriveFramesConfig, progress: bool = False) -> 
                     for k in range(int(config.episodes.get(driver, 0))):
                         seed = drive_seed(config.seed, driver, env_id, k)
                         agent = make_driver(driver, env, seed)
-                        images, labels, poses, shares = drive_episode(env, agent, seed, config.frame_every,
-                                                                      config.max_steps)
-                        source = sources.index(f"{driver}@{env_id}")
-                        parts.append((images, labels, np.full(len(labels), seed, np.int64), poses,
-                                      np.full(len(labels), source, np.int64), shares))
-                        episodes.append({"driver": driver, "env": env_id, "seed": seed, "frames": len(labels)})
+                        drive = drive_episode(env, agent, seed, config.frame_every, config.max_steps)
+                        n, source = len(drive.labels), sources.index(f"{driver}@{env_id}")
+                        parts.append((drive.images, drive.labels, np.full(n, seed, np.int64), drive.poses,
+                                      np.full(n, source, np.int64), drive.shares, drive.gaps))
+                        episodes.append({"driver": driver, "env": env_id, "seed": seed, "frames": n})
                         bar.update(1)
             finally:
                 env.close()
     if not parts:
         raise ValueError("no episodes to drive (every driver's count is 0)")
-    images, labels, seeds, poses, src, shares = (np.concatenate([part[i] for part in parts]) for i in range(6))
-    return ImageDataset(images, labels, seeds, poses, src, _manifest(config, labels, src, sources, episodes), shares)
+    images, labels, seeds, poses, src, shares, gaps = (np.concatenate([part[i] for part in parts]) for i in range(7))
+    return ImageDataset(images, labels, seeds, poses, src, _manifest(config, labels, src, sources, episodes), shares,
+                        gaps)
 
 
 def _manifest(config: DriveFramesConfig, labels: np.ndarray, src: np.ndarray, sources: list[str],

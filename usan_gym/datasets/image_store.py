@@ -8,7 +8,9 @@ On-disk format (a folder), numpy and JSON only (no simulator needed to read it):
   camera pose (x [m], y [m], yaw [rad]) in its world; ``sources`` int64 (N,), index into the
   manifest's ``sources``; drive frames (:mod:`usan_gym.datasets.drive_frames`, version 3 on) also
   ``shares`` float64 (N, 3), the share of each image's pixels covered by artworks, vending machines and
-  room furniture (:func:`usan_gym.views.frame_shares`).
+  room furniture (:func:`usan_gym.views.frame_shares`); version 4 on also ``gaps`` float64 (N,), each
+  frame's doorway gap [m] (:func:`usan_gym.agents.context_filter.doorway_gap`, the least since the
+  previous frame).
 * ``manifest.json``: ``format`` ("usan-gym-images"), ``generator_version``, ``split``, ``size``,
   ``seed``, ``per_class``, ``classes``, ``counts`` (class -> images), ``sources`` (scenario names),
   ``source_counts`` (scenario -> class -> images), ``seeds`` ({"min", "max", "resets"}),
@@ -34,7 +36,7 @@ FORMAT = "usan-gym-images"
 #: Class names, index = label.
 CLASS_NAMES: tuple[str, ...] = tuple(c.value for c in VISUAL_CONTEXTS)
 ARRAYS: tuple[str, ...] = ("images", "labels", "seeds", "poses", "sources")
-OPTIONAL_ARRAYS: tuple[str, ...] = ("shares",)
+OPTIONAL_ARRAYS: tuple[str, ...] = ("shares", "gaps")
 
 
 @dataclass(frozen=True)
@@ -48,6 +50,7 @@ class ImageDataset:
     sources: np.ndarray
     manifest: dict[str, Any] = field(default_factory=dict)
     shares: np.ndarray | None = None
+    gaps: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(len(self.labels))
@@ -62,7 +65,7 @@ def save_dataset(dataset: ImageDataset, folder: str | Path) -> Path:
     """Write ``images.npz`` and ``manifest.json`` into ``folder`` (created); returns the folder."""
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
-    extra = {} if dataset.shares is None else {"shares": dataset.shares}
+    extra = {k: v for k, v in (("shares", dataset.shares), ("gaps", dataset.gaps)) if v is not None}
     np.savez_compressed(out / "images.npz", images=dataset.images, labels=dataset.labels, seeds=dataset.seeds,
                         poses=dataset.poses, sources=dataset.sources, **extra)
     (out / "manifest.json").write_text(json.dumps(dataset.manifest, indent=2) + "\n")
@@ -112,6 +115,11 @@ def _validated(arrays: dict[str, np.ndarray], manifest: dict[str, Any], path: Pa
     if shares is not None and (shares.shape != (n, 3) or not np.all((shares >= 0.0) & (shares <= 1.0))):
         raise ValueError(f"image dataset {path}: shares must be (N, 3) = ({n}, 3) pixel shares in [0, 1], "
                          f"got shape {shares.shape}")
+    gaps = arrays.get("gaps")
+    if gaps is not None and (gaps.shape != (n,) or not np.all(gaps >= 0.0)):  # False for NaN too
+        raise ValueError(f"image dataset {path}: gaps must be (N,) = ({n},) doorway gaps >= 0 m, "
+                         f"got shape {gaps.shape}")
     return ImageDataset(images, labels.astype(np.int64), arrays["seeds"].astype(np.int64),
                         arrays["poses"].astype(np.float32), arrays["sources"].astype(np.int64), manifest,
-                        None if shares is None else shares.astype(np.float64))
+                        None if shares is None else shares.astype(np.float64),
+                        None if gaps is None else gaps.astype(np.float64))

@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -20,7 +20,7 @@ from tqdm import tqdm
 
 import usan_gym  # noqa: F401 - registers the envs
 from usan_gym import agents
-from usan_gym.agent import Agent
+from usan_gym.agent import Agent, SensorSpec
 from usan_gym.agents.context_cnn import (
     CLASS_NAMES,
     ContextClassifier,
@@ -28,7 +28,7 @@ from usan_gym.agents.context_cnn import (
     load_checkpoint,
     predict_probabilities,
 )
-from usan_gym.agents.context_filter import filter_sequences
+from usan_gym.agents.context_filter import doorway_gap, filter_sequences
 from usan_gym.agents.localization import ObjectTracker, localize_objects
 from usan_gym.agents.selector import load_selector_config
 from usan_gym.agents.usan_agent import build_context_filter
@@ -61,24 +61,42 @@ def make_driver(driver: str, env: gym.Env, seed: int) -> Agent:
     return make_agent(driver, env, seed)
 
 
-def drive_episode(env: gym.Env, agent: Agent, seed: int, frame_every: int,
-                  max_steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One episode's frames (F, S, S, 3) uint8, true contexts (F,), poses (F, 3) [m, m, rad], content shares (F, 3).
+class DriveEpisode(NamedTuple):
+    """One drive's frames and what the simulator and the laser say of each (F frames)."""
+
+    images: np.ndarray
+    """Camera frames (F, S, S, 3) uint8."""
+    labels: np.ndarray
+    """True visual contexts (F,), index into :data:`CLASS_NAMES`."""
+    poses: np.ndarray
+    """Robot poses (F, 3) [m, m, rad]."""
+    shares: np.ndarray
+    """Pixel shares of artworks, vending machines and room furniture (F, 3)."""
+    gaps: np.ndarray
+    """Doorway gaps (F,) [m]: the least over the control steps since the previous frame, this one's included."""
+
+
+def drive_episode(env: gym.Env, agent: Agent, seed: int, frame_every: int, max_steps: int) -> DriveEpisode:
+    """One episode's frames, true contexts, poses, content shares and doorway gaps (:class:`DriveEpisode`).
 
     A frame is taken at steps 0, ``frame_every``, ... (before the step's action; the USAN agent runs its
     CNN on the same steps when ``frame_every`` is its ``cnn_every``), up to ``max_steps`` steps or the
     episode's end. The label is ``info["visual_context"]`` (index into :data:`CLASS_NAMES`). The content
     shares are the pixel shares of artworks, vending machines and room furniture on the frame's
     segmentation buffer (:func:`usan_gym.views.frame_shares`): what the view shows of its
-    region, which the label alone does not say.
+    region, which the label alone does not say. The doorway gap (:func:`usan_gym.agents.context_filter.doorway_gap`
+    of the ``scan`` observation) is what the agent's context filter sees at the same frames.
     """
     obs, info = env.reset(seed=seed)
     agent.reset()
     base = env.unwrapped
     content = content_table(base.layout, base.world)
-    images, labels, poses, shares = [], [], [], []
+    fov = SensorSpec.from_scenario(base.scenario).scan_fov
+    images, labels, poses, shares, gaps = [], [], [], [], []
+    least_gap = np.inf
     start = True
     for step in range(max_steps):
+        least_gap = min(least_gap, float(doorway_gap(obs["scan"], fov)[0]))
         if step % frame_every == 0:
             images.append(np.asarray(obs["image"], dtype=np.uint8))
             labels.append(CLASS_NAMES.index(info["visual_context"]))
@@ -87,13 +105,16 @@ def drive_episode(env: gym.Env, agent: Agent, seed: int, frame_every: int,
             if seg is None:  # the env observes no detections: render the same view's buffer
                 seg = base.world.camera_image(base.state.robot_pose, segmentation=True)[1]
             shares.append(frame_shares(seg, content))
+            gaps.append(least_gap)
+            least_gap = np.inf
         agent.observe_info(info)
         action, _ = agent.predict(obs, episode_start=np.array([start]), deterministic=True)
         start = False
         obs, _, terminated, truncated, info = env.step(action)
         if terminated or truncated:
             break
-    return np.stack(images), np.asarray(labels, dtype=np.int64), np.stack(poses), np.stack(shares)
+    return DriveEpisode(np.stack(images), np.asarray(labels, dtype=np.int64), np.stack(poses), np.stack(shares),
+                        np.asarray(gaps, dtype=np.float64))
 
 
 def changes_per_minute(labels: np.ndarray, starts: np.ndarray, frame_period: float) -> float:
@@ -180,7 +201,8 @@ def measure_drive_context(env_ids: Sequence[str] = DRIVE_EVAL_ENVS, drivers: Seq
     ``perception.cnn_every`` steps, as the agent's CNN runs. The frames are classified in one batch and
     their observations (label, and confidence bin when ``context_filter.confidence_edges`` is set) replayed
     through the agent's :class:`~usan_gym.agents.context_filter.ContextFilter` (``config.context_filter``,
-    restarted per episode): the same observations and beliefs the agent has on those frames. Label changes
+    restarted per episode; its hazards from each frame's doorway gap when ``context_filter.doorway`` is
+    set): the same observations and beliefs the agent has on those frames. Label changes
     per minute count within episodes only.
 
     Returns:
@@ -202,15 +224,16 @@ def measure_drive_context(env_ids: Sequence[str] = DRIVE_EVAL_ENVS, drivers: Seq
         env = gym.make(env_id)
         try:
             period = every * env.unwrapped.dt
-            frames, truth, starts, shows = [], [], [], []
+            frames, truth, starts, shows, gaps = [], [], [], [], []
             for driver in drivers:
                 for k in range(episodes):
                     agent = make_driver(driver, env, seed + k)
-                    images, labels, _, shares = drive_episode(env, agent, seed + k, every, max_steps)
+                    drive = drive_episode(env, agent, seed + k, every, max_steps)
                     starts.append(sum(len(f) for f in frames))
-                    frames.append(images)
-                    truth.append(labels)
-                    shows.append(shows_region(labels, shares))
+                    frames.append(drive.images)
+                    truth.append(drive.labels)
+                    shows.append(shows_region(drive.labels, drive.shares))
+                    gaps.append(drive.gaps)
                     bar.update(1)
         finally:
             env.close()
@@ -218,7 +241,8 @@ def measure_drive_context(env_ids: Sequence[str] = DRIVE_EVAL_ENVS, drivers: Seq
         probs = predict_probabilities(model, np.concatenate(frames))
         pred = probs.argmax(axis=1)
         cf = build_context_filter(config, period / every)
-        filtered = filter_sequences(cf.observations(pred, probs.max(axis=1)), cf.likelihood, cf.h, st).argmax(axis=1)
+        filtered = filter_sequences(cf.observations(pred, probs.max(axis=1)), cf.likelihood,
+                                    cf.hazards(np.concatenate(gaps), st), st).argmax(axis=1)
         view = np.concatenate(shows)
         result["per_env"][env_id] = _scores(pred, filtered, y, st, period, view)
         collected.append((pred, filtered, y, st, view))
@@ -233,6 +257,9 @@ def measure_drive_context(env_ids: Sequence[str] = DRIVE_EVAL_ENVS, drivers: Seq
                    "frame_period_s": period, "model": str(model_path or default_model_path()),
                    "filter": {"dwell_time": config.context_filter.dwell_time, "floor": config.context_filter.floor,
                               "evidence_weight": config.context_filter.evidence_weight, "hazard_per_frame": cf.h,
+                              "doorway": (None if config.context_filter.doorway is None
+                                          else config.context_filter.doorway.model_dump()),
+                              "doorway_hazard_per_frame": cf.door_h,
                               "confidence_edges": list(config.context_filter.confidence_edges),
                               "confusion": [list(r) for r in config.context_filter.confusion]}})
     return result
