@@ -5,14 +5,17 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
+from usan_gym.agents.context_cnn import default_model_path, load_checkpoint, predict_probabilities
+from usan_gym.agents.context_filter import filter_sequences
 from usan_gym.cli.context import register
 from usan_gym.datasets.drive_frames import DRIVE_ENVS, DriveFramesConfig, drive_seed, generate_drive_frames
 from usan_gym.datasets.image_store import CLASS_NAMES, ImageDataset, load_dataset, save_dataset
 from usan_gym.envs.social_nav_env import SocialNavEnv
-from usan_gym.experiments.perception import dwell_time, measure_drive_context
+from usan_gym.experiments.perception import drive_episode, dwell_time, make_driver, measure_drive_context
 from usan_gym.seeds import DATA, DEVELOPMENT, EVALUATION
 from usan_gym.views import DRIVE_MIN_SHARE, MAX_FOREIGN_FRACTION, shows_region, uninformative_frames
 
@@ -150,3 +153,32 @@ def test_drive_measurement_scores_raw_and_filtered_labels() -> None:
     assert out["seeds"] == [500000, 500000] and out["seeds"][0] in DEVELOPMENT and out["cnn_filter_ms"] > 0
     with pytest.raises(ValueError, match="evaluation seed"):
         measure_drive_context(("usan/Hallway-v0",), ("goal_seeker",), episodes=1, seed=EVALUATION.start)
+
+
+def test_the_usan_agent_filters_with_the_gaps_the_drive_records() -> None:
+    """On a real drive the agent's context filter gets each frame's recorded doorway gap and its beliefs are the
+    drive measurement's replay (CNN outputs, confidence bins, per-frame hazards)."""
+    env = gym.make("usan/MultiContext-v0")
+    try:
+        agent = make_driver("usan", env, 7)
+        classifier = agent.perception.context_classifier
+        seen: list[tuple[float | None, np.ndarray]] = []
+        predict = classifier.predict
+
+        def logged(image: np.ndarray, doorway_gap: float | None = None):
+            ctx, belief = predict(image, doorway_gap)
+            seen.append((doorway_gap, belief))
+            return ctx, belief
+
+        classifier.predict = logged
+        drive = drive_episode(env, agent, seed=drive_seed(3, "usan", "usan/MultiContext-v0", 0), frame_every=2,
+                              max_steps=40)
+    finally:
+        env.close()
+    assert np.allclose([g for g, _ in seen], drive.gaps)
+    f = classifier.context_filter
+    assert f.doorway is not None  # the shipped filter follows doorways
+    probs = predict_probabilities(load_checkpoint(default_model_path())[0], drive.images)
+    replay = filter_sequences(f.observations(probs.argmax(axis=1), probs.max(axis=1)), f.likelihood,
+                              f.hazards(drive.gaps))
+    assert np.allclose(replay, np.array([b for _, b in seen]), atol=1e-6)

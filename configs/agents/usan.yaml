@@ -41,31 +41,38 @@ perception:
 # one CNN frame per `perception.cnn_every` control steps. It replaces the rolling mean, the label hold and
 # the selector's fallback hold; `thresholds.visual_confidence` applies to its posterior.
 context_filter:
-  dwell_time: 14.0           # [s] expected time in one region: switch probability per frame = 0.2 s / 14 s
-                             # (measured: 13.9 s, the MultiContext tours of drive frames seed 1)
-  floor: 0.01                # smallest P(observation | context) (< 1 / 8 with one edge): no single frame rules a context out
-  evidence_weight: 0.1       # each frame counts 0.1 of an independent look (tempered likelihood)
-  confidence_edges: [0.9]    # the observation is the CNN's label and the bin of its top probability
-                             # (< 0.9, >= 0.9): each read weighs what it is measured to be worth
-  # edges and weight chosen together on drive frames seed 1 (data seeds, never the measurement seeds) by
-  # usan-gym eval-context --data DRIVE_VAL --tune-filter, 2-fold by episode (the confusion fitted on half the
-  # episodes, the other half filtered): of edges none, [0.9],
-  # [0.8, 0.95], [0.7, 0.95], [0.6, 0.8, 0.95], [0.5, 0.7, 0.9, 0.99] and weights 0.05-1.0, the best filtered
-  # accuracy on all frames whose tours change label at most 1.5x as often as the truth: all frames 0.945, tours
-  # 0.863, Other 0.995, 4.2 changes a minute against 3.3 ([0.5, 0.7, 0.9, 0.99] at 0.15: 0.938; the label alone
-  # at its best weight, 0.1: 0.937, 0.875). Slowest switch on a real change read at >= 0.9: 12 frames
-  # (2.4 s); the fastest, 9 frames: a stray frame or two never switch.
+  dwell_time: 602.8          # [s] expected time in one region away from doorways: switch probability per frame
+                             # 0.2 s / 602.8 s (measured: 0 changes in 3012 frames away from doorways, by the rule
+                             # of succession (0 + 1) / (3012 + 2); drive frames seed 1)
+  doorway:                   # regions change at doors: the hazard follows the laser (agents/context_filter.py)
+    max_gap: 1.6             # [m] doorway gap (nearest return 45-135 deg off the heading, left + right) below
+                             # this: a doorway frame (a 1.6 m door reads 1.44 m; corridors 2-3 m)
+    hold: 1.0                # [s] the doorway hazard holds this long after the last doorway frame (5 frames)
+    dwell_time: 3.04         # [s] expected time to a change near a doorway: 0.2 s / 3.04 s per frame (measured:
+                             # 14 changes in 226 frames near doorways, (14 + 1) / (226 + 2))
+  floor: 0.01                # smallest P(observation | context) (< 1 / 12 with two edges): no single frame rules a context out
+  evidence_weight: 0.3       # each frame counts 0.3 of an independent look (tempered likelihood)
+  confidence_edges: [0.7, 0.95]  # the observation is the CNN's label and the bin of its top probability
+                             # (< 0.7, 0.7-0.95, >= 0.95): each read weighs what it is measured to be worth
+  # doorway model, edges and weight chosen together on drive frames seed 1 (data seeds, never the measurement
+  # seeds) by usan-gym eval-context --data DRIVE_VAL --tune-filter, 2-fold by episode (the confusion and the two
+  # hazards fitted on half the episodes, the other half filtered): of no doorway model and max_gap 1.6 / 1.8 m
+  # x hold 1 / 2 / 4 s, edges none, [0.9], [0.8, 0.95], [0.7, 0.95], [0.6, 0.8, 0.95], [0.5, 0.7, 0.9, 0.99]
+  # and weights 0.05-1.0, the best filtered accuracy on all frames whose tours change label at most 1.5x as
+  # often as the truth: all frames 0.966, tours 0.920, 3.6 changes a minute against 3.4 (the best without a
+  # doorway model, [0.7, 0.95] at 0.15: 0.947, tours 0.872). A change read surely at >= 0.95 switches within
+  # 3-4 frames (0.6-0.8 s) near a doorway and 7-11 frames away from one.
   # P(CNN label, bin | true context) on drive frames: rows true, columns label x bin, label-major (art_gallery
-  # < 0.9, art_gallery >= 0.9, hallway < 0.9, ...), contexts in the order
+  # < 0.7, art_gallery 0.7-0.95, art_gallery >= 0.95, hallway < 0.7, ...), contexts in the order
   # art_gallery, hallway, other, vending_machine (counts; rows are normalized). Measured for the shipped CNN:
-  # usan-gym eval-context --data DRIVE_VAL --json --confidence-edges 0.9, DRIVE_VAL = usan-gym dataset
+  # usan-gym eval-context --data DRIVE_VAL --json --confidence-edges 0.7 0.95, DRIVE_VAL = usan-gym dataset
   # drive-frames --goal-seeker 3 --dwa 3 --usan 1 --seed 1 --frame-every 2 --max-steps 900 (the current scenes:
-  # 3266 frames, data seeds). Its label-only confusion: [[741, 26, 40, 66], [2, 859, 15, 31], [26, 6, 589, 61],
-  # [36, 29, 131, 608]].
-  confusion: [[148, 593, 24, 2, 39, 1, 66, 0],
-              [2, 0, 88, 771, 15, 0, 31, 0],
-              [23, 3, 6, 0, 432, 157, 61, 0],
-              [33, 3, 29, 0, 131, 0, 254, 354]]
+  # 3238 frames, data seeds). Its label-only confusion: [[741, 26, 40, 66], [6, 835, 15, 31], [22, 9, 587, 60],
+  # [42, 32, 132, 594]].
+  confusion: [[69, 120, 552, 20, 6, 0, 38, 2, 0, 60, 6, 0],
+              [4, 2, 0, 30, 46, 759, 15, 0, 0, 31, 0, 0],
+              [22, 0, 0, 5, 3, 1, 255, 233, 99, 55, 5, 0],
+              [31, 11, 0, 27, 5, 0, 99, 33, 0, 154, 120, 320]]
 zones:                       # activity zones (perception)
   attending_distance: 3.2    # [m] a person within this of a tracked artwork / vending machine attends to it
   object_half_width: 0.7     # [m] half width of the zone's trapezoid at the object
