@@ -151,6 +151,8 @@ def test_drive_measurement_scores_raw_and_filtered_labels() -> None:
     assert views["bare"]["frames"] == 0  # a hallway frame shows no room's content: it shows its region
     assert views["shows_region"]["filtered"] == r["accuracy_filtered"] and views["bare"]["raw"] is None
     assert out["seeds"] == [500000, 500000] and out["seeds"][0] in DEVELOPMENT and out["cnn_filter_ms"] > 0
+    assert out["filter"]["doorway"]["max_gap"] == 1.6  # the shipped filter, its doorway model and hazards
+    assert out["filter"]["doorway_hazard_per_frame"] > out["filter"]["hazard_per_frame"]
     with pytest.raises(ValueError, match="evaluation seed"):
         measure_drive_context(("usan/Hallway-v0",), ("goal_seeker",), episodes=1, seed=EVALUATION.start)
 

@@ -166,10 +166,12 @@ def _scores(pred: np.ndarray, filtered: np.ndarray, truth: np.ndarray, starts: n
     }
 
 
-def cnn_filter_ms(classifier: ContextClassifier, image: np.ndarray, runs: int = 50) -> float:
+def cnn_filter_ms(classifier: ContextClassifier, image: np.ndarray, runs: int = 50,
+                  doorway_gap: float | None = None) -> float:
     """Median wall time [ms] of one :meth:`ContextClassifier.predict` (CNN + filter) on one frame, one CPU thread.
 
-    The agent's whole per-frame cost: the image to a tensor, the CNN at batch 1, the filter's update.
+    The agent's whole per-frame cost: the image to a tensor, the CNN at batch 1, the filter's update
+    (with the frame's doorway gap [m] when its transitions follow doorways).
     """
     # lazy: torch takes about a second to import; only timing the network needs it
     import torch
@@ -178,11 +180,11 @@ def cnn_filter_ms(classifier: ContextClassifier, image: np.ndarray, runs: int = 
     torch.set_num_threads(1)
     try:
         for _ in range(5):  # warm-up (the first calls allocate)
-            classifier.predict(image)
+            classifier.predict(image, doorway_gap)
         times = []
         for _ in range(runs):
             t0 = time.perf_counter()
-            classifier.predict(image)
+            classifier.predict(image, doorway_gap)
             times.append(time.perf_counter() - t0)
     finally:
         torch.set_num_threads(threads)
@@ -252,7 +254,7 @@ def measure_drive_context(env_ids: Sequence[str] = DRIVE_EVAL_ENVS, drivers: Seq
                             np.concatenate([c[3] + o for c, o in zip(collected, offsets, strict=True)]), period,
                             np.concatenate([c[4] for c in collected]))
     clf = ContextClassifier(model, build_context_filter(config, period / every))
-    result["cnn_filter_ms"] = cnn_filter_ms(clf, np.concatenate(frames)[0])
+    result["cnn_filter_ms"] = cnn_filter_ms(clf, np.concatenate(frames)[0], doorway_gap=float(gaps[0][0]))
     result.update({"seeds": [int(seed), int(seed + episodes - 1)], "drivers": list(drivers), "episodes": int(episodes),
                    "frame_period_s": period, "model": str(model_path or default_model_path()),
                    "filter": {"dwell_time": config.context_filter.dwell_time, "floor": config.context_filter.floor,
