@@ -107,7 +107,8 @@ def test_the_sweep_fits_a_doorway_model_that_wins_where_changes_happen_at_doors(
     assert len(out["rows"]) == 4 and [r["doorway"] is None for r in out["rows"]] == [True, True, False, False]
     door = out["chosen"]["doorway"]
     assert door is not None and door["max_gap"] == 1.6 and door["hold"] == 1.0
-    assert door["dwell_time"] < config.context_filter.dwell_time < door["room_dwell_time"]
+    mean_region_time = 0.2 * len(truth) / 2  # [s] two changes in all the frames: what one hazard would fit
+    assert door["dwell_time"] < mean_region_time < door["room_dwell_time"]
     best_plain = max(r["accuracy"] for r in out["rows"] if r["doorway"] is None)
     assert out["chosen"]["accuracy"] > best_plain
     without = sweep_context_filter(probs, truth, episodes, 0.2, config, [(0.9,)], [0.3], doorways=[None, (1.6, 1.0)],
