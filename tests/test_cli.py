@@ -112,6 +112,15 @@ def test_bench_evaluate_times_one_and_two_workers_and_refuses_an_unknown_agent()
         bench_evaluate(agent="nobody")
 
 
+def test_bench_context_times_the_cnn_and_the_shipped_cnn_with_its_filter() -> None:
+    from usan_gym.experiments.bench import bench_context
+
+    result = bench_context(repeats=3)
+    assert {"cnn_ms_64", "cnn_ms_256", "cnn_filter_ms_shipped", "pinned_core"} <= set(result)
+    assert result["cnn_ms_256"] > result["cnn_ms_64"] > 0  # 16 times the pixels
+    assert result["cnn_filter_ms_shipped"] > 0
+
+
 def test_bench_planner_keys() -> None:
     from usan_gym.experiments.bench import bench_planner
 

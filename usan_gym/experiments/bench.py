@@ -12,13 +12,15 @@ import gymnasium as gym
 import numpy as np
 
 from usan_gym.agent import SensorSpec
-from usan_gym.agents.context_cnn import network_class
+from usan_gym.agents.context_cnn import ContextClassifier, network_class
 from usan_gym.agents.objectives import OBJECTIVES
 from usan_gym.agents.perception import goal_point, tracked_people
 from usan_gym.agents.planner import TrajectoryPlanner
 from usan_gym.agents.scene import PerceivedGroup, Scene, scan_to_points
-from usan_gym.agents.usan_agent import UsanAgent
+from usan_gym.agents.selector import load_selector_config
+from usan_gym.agents.usan_agent import UsanAgent, build_context_filter
 from usan_gym.experiments.jobs import Job, run_local
+from usan_gym.experiments.perception import cnn_filter_ms
 from usan_gym.experiments.runner import AGENT_FACTORIES, applies
 
 NO_IMAGE_KEYS = ("scan", "people", "people_mask", "goal", "velocity")
@@ -176,10 +178,20 @@ def bench_planner(repeats: int = 100, env_id: str = "usan/JoinQueue-v0") -> dict
 
 
 def bench_context(repeats: int = 50) -> dict[str, object]:
-    """``bench context``: median CNN latency per frame at 64x64 and 256x256, batch 1, one thread."""
+    """``bench context``: median latency [ms] per frame, batch 1, one thread.
+
+    Of an untrained CNN at 64x64 and 256x256 (the input-size trade-off) and of what the agent runs per
+    frame: the shipped CNN and its context filter, on a doorway frame (gap 1.4 m) so that a doorway filter
+    computes its hazard too.
+    """
     core = pin_to_one_core()
-    return {"cnn_ms_64": cnn_inference_ms(64, repeats), "cnn_ms_256": cnn_inference_ms(256, max(10, repeats // 5)),
-            "pinned_core": core}
+    cnn_64 = cnn_inference_ms(64, repeats)
+    cnn_256 = cnn_inference_ms(256, max(10, repeats // 5))
+    classifier = ContextClassifier.pretrained(context_filter=build_context_filter(load_selector_config(),
+                                                                                 SensorSpec().dt))
+    frame = np.random.default_rng(0).integers(0, 256, (64, 64, 3), dtype=np.uint8)
+    return {"cnn_ms_64": cnn_64, "cnn_ms_256": cnn_256,
+            "cnn_filter_ms_shipped": cnn_filter_ms(classifier, frame, repeats, doorway_gap=1.4), "pinned_core": core}
 
 
 def bench_evaluate(episodes: int = 4, agent: str = "usan", env_id: str = "usan/Hallway-v0") -> dict[str, object]:
