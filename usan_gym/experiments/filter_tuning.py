@@ -170,21 +170,21 @@ def sweep_context_filter(probs: np.ndarray, truth: np.ndarray, episodes: Sequenc
         raise ValueError(f"need folds >= 2 and at least as many episodes, got {folds} folds, {len(episodes)} episodes")
     if gaps is not None and np.shape(gaps) != np.shape(truth):
         raise ValueError(f"gaps must have one value per frame ({len(truth)}), got shape {np.shape(gaps)}")
-    doorways = [d for d in doorways if d is None or gaps is not None]
+    doorways = [None if d is None else (float(d[0]), float(d[1])) for d in doorways if d is None or gaps is not None]
     gaps = None if gaps is None else np.asarray(gaps, dtype=np.float64)
     episode, env, starts = _episode_index(episodes, len(truth))
     probs = np.asarray(probs, dtype=np.float64)
     truth = np.asarray(truth, dtype=np.int64)
     tour = env == TOUR_ENV
     truth_changes = _tour_changes(truth, tour, starts, frame_period)
+    door_rows = {d: _doorway_row(d, truth, gaps, starts, frame_period) for d in doorways}  # one fit per model
     rows = []
     for doorway, edges, weight in itertools.product(doorways, (tuple(float(v) for v in e) for e in edge_sets),
                                                     weights):
         labels = _held_out_labels(probs, truth, episode, starts, edges, float(weight), frame_period, config,
                                   folds, gaps, doorway)
         right = labels == truth
-        rows.append({"edges": list(edges), "evidence_weight": float(weight),
-                     "doorway": _doorway_row(doorway, truth, gaps, starts, frame_period),
+        rows.append({"edges": list(edges), "evidence_weight": float(weight), "doorway": door_rows[doorway],
                      "accuracy": float(right.mean()),
                      "accuracy_tour": float(right[tour].mean()) if tour.any() else None,
                      "accuracy_per_env": {e: float(right[env == e].mean()) for e in dict.fromkeys(env)},
