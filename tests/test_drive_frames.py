@@ -13,7 +13,7 @@ from usan_gym.agents.context_cnn import default_model_path, load_checkpoint, pre
 from usan_gym.agents.context_filter import filter_sequences
 from usan_gym.cli.context import register
 from usan_gym.datasets.drive_frames import DRIVE_ENVS, DriveFramesConfig, drive_seed, generate_drive_frames
-from usan_gym.datasets.image_store import CLASS_NAMES, ImageDataset, load_dataset, save_dataset
+from usan_gym.datasets.image_store import CLASS_NAMES, ImageDataset, concat_datasets, load_dataset, save_dataset
 from usan_gym.envs.social_nav_env import SocialNavEnv
 from usan_gym.experiments.perception import drive_episode, dwell_time, make_driver, measure_drive_context
 from usan_gym.seeds import DATA, DEVELOPMENT, EVALUATION
@@ -184,3 +184,37 @@ def test_the_usan_agent_filters_with_the_gaps_the_drive_records() -> None:
     replay = filter_sequences(f.observations(probs.argmax(axis=1), probs.max(axis=1)), f.likelihood,
                               f.hazards(drive.gaps))
     assert np.allclose(replay, np.array([b for _, b in seen]), atol=1e-6)
+
+
+def test_drive_frame_sets_pool_into_one(frames, tmp_path: Path) -> None:
+    """Two sets pooled keep every row, episode, gap and share in order, remap sources, and refuse what cannot
+    be one set (the filter tuner's several --data folders)."""
+    half = len(frames.manifest["episodes"]) // 2
+    cut = sum(e["frames"] for e in frames.manifest["episodes"][:half])
+    tail_sources = frames.manifest["sources"][::-1]  # the same names in another order
+    tail = ImageDataset(frames.images[cut:], frames.labels[cut:], frames.seeds[cut:], frames.poses[cut:],
+                        len(tail_sources) - 1 - frames.sources[cut:],
+                        {**frames.manifest, "sources": tail_sources, "episodes": frames.manifest["episodes"][half:],
+                         "seed": 9}, frames.shares[cut:], frames.gaps[cut:])
+    pooled = concat_datasets([frames, tail], ["a", "b"])
+    assert len(pooled) == len(frames) + len(tail) and len(pooled.manifest["episodes"]) == 4 + (4 - half)
+    names = np.array(pooled.manifest["sources"])[pooled.sources]
+    assert np.array_equal(names[len(frames):], np.array(frames.manifest["sources"])[frames.sources[cut:]])
+    assert np.array_equal(pooled.gaps[len(frames):], frames.gaps[cut:]) and pooled.shares.shape == (len(pooled), 3)
+    assert [p["seed"] for p in pooled.manifest["parts"]] == [2, 9] and pooled.manifest["frame_every"] == 2
+    assert concat_datasets([frames]) is frames
+    no_gaps = ImageDataset(tail.images, tail.labels, tail.seeds, tail.poses, tail.sources, tail.manifest, tail.shares)
+    assert concat_datasets([frames, no_gaps]).gaps is None  # kept only when every part has them
+    slower = ImageDataset(tail.images, tail.labels, tail.seeds, tail.poses, tail.sources,
+                          {**tail.manifest, "frame_every": 3}, tail.shares, tail.gaps)
+    with pytest.raises(ValueError, match=r"frame_every; got a: 2, b: 3"):
+        concat_datasets([frames, slower], ["a", "b"])
+    curated = ImageDataset(tail.images, tail.labels, tail.seeds, tail.poses, tail.sources,
+                           {k: v for k, v in tail.manifest.items() if k != "episodes"})
+    with pytest.raises(ValueError, match="kind"):
+        concat_datasets([frames, curated])
+    with pytest.raises(ValueError, match="image shape"):
+        concat_datasets([frames, ImageDataset(tail.images[:, :8], tail.labels, tail.seeds, tail.poses, tail.sources,
+                                              tail.manifest)])
+    with pytest.raises(ValueError, match="at least one"):
+        concat_datasets([])

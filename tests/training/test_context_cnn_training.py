@@ -285,6 +285,13 @@ def test_train_and_eval_commands(tiny_data: ImageDataset, tmp_path: Path, capsys
     counts = np.asarray(binned["counts"])
     assert binned["edges"] == [0.4, 0.8] and counts.shape == (4, 12)
     assert np.array_equal(counts.reshape(4, 4, 3).sum(axis=2), np.asarray(out["confusion"]))
+    val = str(tmp_path / "data" / "val")  # two folders are pooled: the same frames twice count twice
+    args = parser.parse_args(["eval-context", "--model", str(tmp_path / "m.pt"), "--data", val, val, "--json",
+                              "--confidence-edges", "0.4", "0.8"])
+    assert args.func(args) == 0
+    pooled = json.loads(capsys.readouterr().out)
+    assert np.array_equal(np.asarray(pooled["confusion_by_confidence"]["counts"]), 2 * counts)
+    assert (tmp_path / "data" / "val" / "confusion_pooled.png").is_file()
     args = parser.parse_args(["eval-context", "--model", str(tmp_path / "m.pt"), "--data",
                               str(tmp_path / "data" / "val"), "--confidence-edges", "0.8", "0.4"])
     with pytest.raises(ValueError, match="strictly increasing"):

@@ -7,7 +7,7 @@
 * ``usan-gym train-context --data DIR --epochs E --seed S --out FILE`` trains the paper's CNN on
   ``DIR/train`` with early stopping on ``DIR/val`` (or on ``--train`` / ``--val`` folders;
   :mod:`usan_gym.training.context_cnn`);
-* ``usan-gym eval-context [--model FILE] --data DIR [--json] [--confidence-edges P ...]`` prints the paper's
+* ``usan-gym eval-context [--model FILE] --data DIR [DIR ...] [--json] [--confidence-edges P ...]`` prints the paper's
   Table II layout (precision, recall, F1 per class, overall accuracy) and saves a confusion-matrix PNG (with
   edges, also the counts by label and confidence bin that the context filter reads); with ``--tune-filter`` on
   a drive-frames set it chooses the filter's confidence edges, evidence weight and doorway model instead;
@@ -32,7 +32,7 @@ from usan_gym.agents.context_cnn import CLASS_NAMES, default_model_path, load_ch
 from usan_gym.agents.context_filter import check_confidence_edges, confidence_confusion
 from usan_gym.agents.selector import load_selector_config
 from usan_gym.datasets.drive_frames import DRIVE_ENVS, DriveFramesConfig, generate_drive_frames
-from usan_gym.datasets.image_store import load_dataset, save_dataset
+from usan_gym.datasets.image_store import concat_datasets, load_dataset, save_dataset
 from usan_gym.datasets.images import SPLITS, ImageDatasetConfig, generate_images
 from usan_gym.experiments.filter_tuning import tune_context_filter
 from usan_gym.experiments.perception import (
@@ -123,7 +123,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     ev = sub.add_parser("eval-context", help="Table II (precision / recall / F1) and confusion matrix, or "
                                              "(--drive) frame accuracy and flicker on drives, raw and filtered")
     ev.add_argument("--model", default=None, help="checkpoint (default: the shipped model)")
-    ev.add_argument("--data", default=None, help="dataset folder (Table II); not with --drive")
+    ev.add_argument("--data", nargs="+", default=None, metavar="DIR",
+                    help="dataset folder(s) (Table II; several are pooled, e.g. drive frames of several data "
+                         "seeds for --tune-filter); not with --drive")
     ev.add_argument("--drive", action="store_true",
                     help="drive episodes and score the CNN and the context filter frame by frame")
     ev.add_argument("--envs", nargs="+", default=list(DRIVE_EVAL_ENVS), help="--drive: env ids")
@@ -222,13 +224,14 @@ def cmd_eval_context(args: argparse.Namespace) -> int:
     edges = None if args.confidence_edges is None else check_confidence_edges(args.confidence_edges)
     model_path = Path(args.model) if args.model else default_model_path()
     model, _ = load_checkpoint(model_path)
-    ds = load_dataset(args.data)
+    ds = concat_datasets([load_dataset(d) for d in args.data], args.data)
     if args.tune_filter:
         return _tune_filter(args, model, ds)
     probs = predict_probabilities(model, ds.images)  # one pass: Table II and the binned counts
     report = classification_report(ds.labels, probs.argmax(axis=1), CLASS_NAMES)
-    png = Path(args.png) if args.png else Path(args.data) / "confusion.png"
-    title = args.title or f"{ds.manifest.get('split', Path(args.data).name)} ({len(ds)} images)"
+    png = Path(args.png) if args.png else Path(args.data[0]) / (
+        "confusion.png" if len(args.data) == 1 else "confusion_pooled.png")
+    title = args.title or f"{ds.manifest.get('split', Path(args.data[0]).name)} ({len(ds)} images)"
     save_confusion_png(report, png, title)
     out = {k: report[k] for k in ("accuracy", "per_class", "confusion", "classes")}
     if edges is not None:
@@ -249,7 +252,7 @@ def _tune_filter(args: argparse.Namespace, model: Any, ds: Any) -> int:
     """``eval-context --data DRIVE_FRAMES --tune-filter``: :mod:`usan_gym.experiments.filter_tuning`."""
     config = load_selector_config(args.config) if args.config else load_selector_config()
     if "episodes" not in ds.manifest:
-        raise ValueError(f"{args.data} is not a drive-frames set (its manifest lists no episodes)")
+        raise ValueError(f"{' '.join(args.data)} is not a drive-frames set (its manifest lists no episodes)")
     period = int(ds.manifest["frame_every"]) * SensorSpec().dt
     result = tune_context_filter(model, ds.images, ds.labels, ds.manifest["episodes"], period, config, gaps=ds.gaps)
     if args.json:
@@ -259,7 +262,8 @@ def _tune_filter(args: argparse.Namespace, model: Any, ds: Any) -> int:
           f"tour label changes: truth {result['truth_tour_changes_per_min']:.1f} / min, "
           f"allowed {result['max_change_ratio']}x")
     if ds.gaps is None:
-        print(f"{args.data} stores no doorway gaps (a drive-frames set before version 4): no doorway model tried")
+        print(f"{' '.join(args.data)}: not every set stores doorway gaps (drive frames before version 4): "
+              "no doorway model tried")
     print(f"{'doorway [m, s]':14s} {'edges':24s} {'weight':>6s} {'all':>6s} {'tour':>6s} {'chg/min':>8s}")
     for r in result["rows"]:
         tour = "-" if r["accuracy_tour"] is None else f"{r['accuracy_tour']:.3f}"
@@ -268,7 +272,7 @@ def _tune_filter(args: argparse.Namespace, model: Any, ds: Any) -> int:
     c = result["chosen"]
     print(f"chosen: confidence_edges {c['edges']}, evidence_weight {c['evidence_weight']}, doorway "
           f"{_doorway_name(c['doorway'])} (all frames {c['accuracy']:.3f}); its confusion: eval-context --data "
-          f"{args.data} --json --confidence-edges ...")
+          f"{' '.join(args.data)} --json --confidence-edges ...")
     if c["doorway"] is not None:
         d = c["doorway"]
         print(f"  context_filter.doorway: max_gap {d['max_gap']}, hold {d['hold']}, dwell_time {d['dwell_time']:.2f}; "

@@ -17,13 +17,14 @@ On-disk format (a folder), numpy and JSON only (no simulator needed to read it):
   ``poses_per_reset``, ``views`` ({"landmark", "route"}: images of each kind), ``appearance`` (the
   overrides used, {} for the defaults).
 
-How the images are made: :mod:`usan_gym.datasets.images`.
+How the images are made: :mod:`usan_gym.datasets.images`. :func:`concat_datasets` pools several folders
+(drive frames of several data seeds, say) into one dataset in memory.
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -123,3 +124,70 @@ def _validated(arrays: dict[str, np.ndarray], manifest: dict[str, Any], path: Pa
                         arrays["poses"].astype(np.float32), arrays["sources"].astype(np.int64), manifest,
                         None if shares is None else shares.astype(np.float64),
                         None if gaps is None else gaps.astype(np.float64))
+
+
+def concat_datasets(datasets: Sequence[ImageDataset], names: Sequence[str] | None = None) -> ImageDataset:
+    """One dataset of several, rows in the given order (e.g. drive frames of several data seeds, pooled).
+
+    The manifest keeps what the parts share (``format``, ``classes``, ``size``), sums ``counts``, joins
+    ``sources`` (each row's source index is remapped) and lists each part's ``split``, ``seed`` and
+    ``seeds`` under ``parts``. Drive-frame sets (manifests with ``episodes``) keep their episodes in order
+    and their common ``frame_every``. ``shares`` and ``gaps`` are kept when every part has them.
+
+    Args:
+        datasets: The parts (at least one).
+        names: A name per part for error messages and ``parts`` (its folder, say); default its index.
+
+    Raises:
+        ValueError: For no part, parts of different classes or image sizes, or drive-frame sets recorded
+            every different number of control steps (their frames would not be one period apart), or a mix
+            of drive-frame sets and curated splits.
+    """
+    sets = list(datasets)
+    labels = [str(n) for n in names] if names is not None else [str(i) for i in range(len(sets))]
+    if not sets or len(labels) != len(sets):
+        raise ValueError(f"need at least one dataset and one name per dataset, got {len(sets)} and {len(labels)}")
+    if len(sets) == 1:
+        return sets[0]
+    _check_same(sets, labels, "image shape", lambda ds: tuple(ds.images.shape[1:]))
+    _check_same(sets, labels, "classes", lambda ds: tuple(ds.classes))
+    drive = _check_same(sets, labels, "kind (drive frames or curated)", lambda ds: "episodes" in ds.manifest)
+    sources = list(dict.fromkeys(s for ds in sets for s in ds.manifest.get("sources", [])))
+    remapped = [_remap_sources(ds, sources) for ds in sets]
+    manifest: dict[str, Any] = {
+        "format": FORMAT, "split": "+".join(str(ds.manifest.get("split", "?")) for ds in sets),
+        "size": int(sets[0].images.shape[1]), "classes": list(sets[0].classes),
+        "counts": {c: sum(int(ds.manifest.get("counts", {}).get(c, 0)) for ds in sets) for c in sets[0].classes},
+        "sources": sources,
+        "parts": [{"name": n, "split": ds.manifest.get("split"), "seed": ds.manifest.get("seed"),
+                   "seeds": ds.manifest.get("seeds"), "rows": len(ds)} for n, ds in zip(labels, sets, strict=True)]}
+    if drive:
+        manifest["frame_every"] = _check_same(sets, labels, "frame_every", lambda ds: ds.manifest.get("frame_every"))
+        manifest["episodes"] = [e for ds in sets for e in ds.manifest["episodes"]]
+    optional = {k: np.concatenate([getattr(ds, k) for ds in sets])
+                if all(getattr(ds, k) is not None for ds in sets) else None for k in OPTIONAL_ARRAYS}
+    return ImageDataset(np.concatenate([ds.images for ds in sets]), np.concatenate([ds.labels for ds in sets]),
+                        np.concatenate([ds.seeds for ds in sets]), np.concatenate([ds.poses for ds in sets]),
+                        np.concatenate(remapped), manifest,
+                        optional["shares"], optional["gaps"])
+
+
+def _remap_sources(ds: ImageDataset, sources: Sequence[str]) -> np.ndarray:
+    """A part's per-row source indices (N,) into the pooled ``sources`` list (its own when it lists none)."""
+    own = ds.manifest.get("sources", [])
+    if not own:
+        return ds.sources
+    return np.array([sources.index(s) for s in own], dtype=np.int64)[ds.sources]
+
+
+def _check_same(sets: Sequence[ImageDataset], names: Sequence[str], what: str, key: Any) -> Any:
+    """The value ``key(ds)`` that every part shares.
+
+    Raises:
+        ValueError: Naming the parts and their values when they differ.
+    """
+    values = [key(ds) for ds in sets]
+    if any(v != values[0] for v in values[1:]):
+        found = ", ".join(f"{n}: {v}" for n, v in zip(names, values, strict=True))
+        raise ValueError(f"datasets to pool must share their {what}; got {found}")
+    return values[0]
