@@ -11,6 +11,7 @@ import pytest
 
 from usan_gym.agents.context_cnn import default_model_path, load_checkpoint, predict_probabilities
 from usan_gym.agents.context_filter import filter_sequences
+from usan_gym.agents.selector import load_selector_config
 from usan_gym.cli.context import register
 from usan_gym.datasets.drive_frames import DRIVE_ENVS, DriveFramesConfig, drive_seed, generate_drive_frames
 from usan_gym.datasets.image_store import CLASS_NAMES, ImageDataset, concat_datasets, load_dataset, save_dataset
@@ -184,6 +185,20 @@ def test_the_usan_agent_filters_with_the_gaps_the_drive_records() -> None:
     replay = filter_sequences(f.observations(probs.argmax(axis=1), probs.max(axis=1)), f.likelihood,
                               f.hazards(drive.gaps))
     assert np.allclose(replay, np.array([b for _, b in seen]), atol=1e-6)
+
+
+def test_a_candidate_config_drives_the_usan_agent() -> None:
+    """The drive measurement's ``config`` is the USAN driver's own (a candidate filter is measured on the
+    drives it makes); without one the driver runs the shipped configuration."""
+    candidate = load_selector_config().model_copy(update={"activity_zone": ()})
+    env = gym.make("usan/Hallway-v0")
+    try:
+        driven = make_driver("usan", env, 7, candidate)
+        shipped = make_driver("usan", env, 7)
+    finally:
+        env.close()
+    assert driven.config is candidate and driven.config.activity_zone == ()
+    assert shipped.config == load_selector_config() and shipped.config.activity_zone != ()
 
 
 def test_drive_frame_sets_pool_into_one(frames, tmp_path: Path) -> None:

@@ -135,7 +135,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     help="--drive: first reset seed (development seeds 500000.. are kept for this measurement)")
     ev.add_argument("--max-steps", type=int, default=1500, help="--drive: most control steps per episode")
     ev.add_argument("--config", default=None,
-                    help="--drive, --tune-filter: the agent's usan.yaml (default: the shipped one)")
+                    help="--drive, --tune-filter: the agent's usan.yaml (default: the shipped one); --drive: the USAN "
+                         "driver runs it too")
     ev.add_argument("--out", default=None, help="--drive: also write the JSON to this file")
     ev.add_argument("--confidence-edges", nargs="+", type=float, default=None, metavar="P",
                     help="--data: also count frames by the CNN's label and top-probability bin (edges in (0, 1)): "

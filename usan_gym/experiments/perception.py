@@ -47,17 +47,22 @@ DRIVE_EVAL_ENVS: tuple[str, ...] = ("usan/ArtGallery-v0", "usan/VendingMachine-v
 DRIVE_EVAL_SEED = 500_000
 
 
-def make_driver(driver: str, env: gym.Env, seed: int) -> Agent:
+def make_driver(driver: str, env: gym.Env, seed: int, config: UsanConfig | None = None) -> Agent:
     """The agent that drives a perception measurement or a drive-frame dataset (one of :data:`DRIVERS`).
 
     ``goal_seeker``: :class:`usan_gym.agents.reference.GoalSeekingAgent` (blind, fast); ``dwa`` and
     ``usan``: :func:`usan_gym.experiments.runner.make_agent`'s (DWA going for USAN's join goal, the USAN
-    agent with the shipped CNN and the context filter of ``configs/agents/usan.yaml``).
+    agent with the shipped CNN and the context filter of ``configs/agents/usan.yaml``). With ``config``
+    the USAN agent runs that configuration instead: a candidate filter is measured on the drives it makes
+    itself, not on the shipped filter's.
     """
     if driver not in DRIVERS:
         raise ValueError(f"unknown driver {driver!r}; known: {list(DRIVERS)}")
     if driver == "goal_seeker":
         return agents.GoalSeekingAgent(env.unwrapped.limits)
+    if driver == "usan" and config is not None:
+        return agents.UsanAgent.pretrained(limits=env.unwrapped.limits,
+                                           sensors=SensorSpec.from_scenario(env.unwrapped.scenario), config=config)
     return make_agent(driver, env, seed)
 
 
@@ -229,7 +234,7 @@ def measure_drive_context(env_ids: Sequence[str] = DRIVE_EVAL_ENVS, drivers: Seq
             frames, truth, starts, shows, gaps = [], [], [], [], []
             for driver in drivers:
                 for k in range(episodes):
-                    agent = make_driver(driver, env, seed + k)
+                    agent = make_driver(driver, env, seed + k, config)
                     drive = drive_episode(env, agent, seed + k, every, max_steps)
                     starts.append(sum(len(f) for f in frames))
                     frames.append(drive.images)
