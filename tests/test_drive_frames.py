@@ -3,20 +3,30 @@
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
+from usan_gym.agent import SensorSpec
 from usan_gym.agents.context_cnn import default_model_path, load_checkpoint, predict_probabilities
 from usan_gym.agents.context_filter import filter_sequences
 from usan_gym.agents.selector import load_selector_config
+from usan_gym.agents.usan_agent import build_context_filter
 from usan_gym.cli.context import register
 from usan_gym.datasets.drive_frames import DRIVE_ENVS, DriveFramesConfig, drive_seed, generate_drive_frames
 from usan_gym.datasets.image_store import CLASS_NAMES, ImageDataset, concat_datasets, load_dataset, save_dataset
 from usan_gym.envs.social_nav_env import SocialNavEnv
-from usan_gym.experiments.perception import drive_episode, dwell_time, make_driver, measure_drive_context
+from usan_gym.experiments.perception import (
+    changes_per_minute,
+    drive_episode,
+    dwell_time,
+    make_driver,
+    measure_drive_context,
+    replay_context_filter,
+)
 from usan_gym.seeds import DATA, DEVELOPMENT, EVALUATION
 from usan_gym.views import DRIVE_MIN_SHARE, MAX_FOREIGN_FRACTION, shows_region, uninformative_frames
 
@@ -128,11 +138,21 @@ def test_drive_frames_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers())
     args = parser.parse_args(["dataset", "drive-frames", "--goal-seeker", "1", "--envs", "usan/Hallway-v0",
-                              "--max-steps", "10", "--size", "16", "--seed", "3", "--out", str(tmp_path / "d")])
+                              "--max-steps", "10", "--seed", "3", "--out", str(tmp_path / "d")])
     assert args.func(args) == 0
     ds = load_dataset(tmp_path / "d")
     assert len(ds) == 5 and set(ds.labels.tolist()) == {CLASS_NAMES.index("hallway")}
     assert "wrote 5 drive frames" in capsys.readouterr().out
+    out = tmp_path / "replay.json"  # the shipped CNN and filter replayed on the recorded frames
+    args = parser.parse_args(["eval-context", "--data", str(tmp_path / "d"), "--replay-filter", "--out", str(out)])
+    assert args.func(args) == 0
+    assert "filter replayed on 5 recorded frames of 1 episodes" in capsys.readouterr().out
+    replay = json.loads(out.read_text())
+    assert replay["all"]["frames"] == 5 and list(replay["per_driver"]) == ["goal_seeker"]
+    assert replay["filter"]["confidence_edges"] == list(load_selector_config().context_filter.confidence_edges)
+    with pytest.raises(ValueError, match="neither --tune-filter"):
+        args = parser.parse_args(["eval-context", "--data", str(tmp_path / "d"), "--replay-filter", "--tune-filter"])
+        args.func(args)
 
 
 def test_dwell_time_counts_runs_within_episodes() -> None:
@@ -199,6 +219,36 @@ def test_a_candidate_config_drives_the_usan_agent() -> None:
         env.close()
     assert driven.config is candidate and driven.config.activity_zone == ()
     assert shipped.config == load_selector_config() and shipped.config.activity_zone != ()
+
+
+def test_a_filter_replayed_on_recorded_frames_is_scored_per_env_and_driver(frames) -> None:
+    """The replay filters each recorded episode from the uniform belief with the agent's filter (hazards from the
+    recorded gaps) and scores every env and driver on its own frames; a doorway filter needs the gaps."""
+    probs = np.random.default_rng(0).dirichlet(np.full(4, 0.5), size=len(frames))
+    episodes, period = frames.manifest["episodes"], 2 * SensorSpec().dt
+    config = load_selector_config()
+    out = replay_context_filter(probs, frames.labels, episodes, period, frames.shares, frames.gaps, config)
+    cf = build_context_filter(config, period / config.perception.cnn_every)
+    lengths = np.array([e["frames"] for e in episodes])
+    env = np.repeat([e["env"] for e in episodes], lengths)
+    assert sum(r["frames"] for r in out["per_env"].values()) == len(frames) == out["all"]["frames"]
+    assert {d: r["frames"] for d, r in out["per_driver"].items()} == {
+        d: int(lengths[[e["driver"] == d for e in episodes]].sum()) for d in ("goal_seeker", "dwa")}
+    for name in ("usan/ArtGallery-v0", "usan/MultiContext-v0"):  # each env's episodes filtered on their own
+        rows = env == name
+        sub = [e for e in episodes if e["env"] == name]
+        starts = np.concatenate([[0], np.cumsum([e["frames"] for e in sub])[:-1]])
+        p = probs[rows]
+        filtered = filter_sequences(cf.observations(p.argmax(axis=1), p.max(axis=1)), cf.likelihood,
+                                    cf.hazards(frames.gaps[rows], starts), starts).argmax(axis=1)
+        r = out["per_env"][name]
+        assert r["accuracy_filtered"] == pytest.approx(np.mean(filtered == frames.labels[rows]))
+        assert r["changes_per_min"]["filtered"] == pytest.approx(changes_per_minute(filtered, starts, period))
+    assert out["filter"]["doorway"] is not None
+    with pytest.raises(ValueError, match="doorway gaps"):
+        replay_context_filter(probs, frames.labels, episodes, period, frames.shares, None, config)
+    with pytest.raises(ValueError, match="episodes hold"):
+        replay_context_filter(probs[:-1], frames.labels[:-1], episodes, period, frames.shares[:-1])
 
 
 def test_drive_frame_sets_pool_into_one(frames, tmp_path: Path) -> None:

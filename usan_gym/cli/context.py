@@ -10,7 +10,9 @@
 * ``usan-gym eval-context [--model FILE] --data DIR [DIR ...] [--json] [--confidence-edges P ...]`` prints the paper's
   Table II layout (precision, recall, F1 per class, overall accuracy) and saves a confusion-matrix PNG (with
   edges, also the counts by label and confidence bin that the context filter reads); with ``--tune-filter`` on
-  a drive-frames set it chooses the filter's confidence edges, evidence weight and doorway model instead;
+  a drive-frames set it chooses the filter's confidence edges, evidence weight and doorway model instead, and
+  with ``--replay-filter [--config FILE]`` it replays that filter on the recorded frames and scores it as
+  ``--drive`` does (:func:`usan_gym.experiments.perception.replay_context_filter`);
 * ``usan-gym eval-context --drive [--envs ...] [--drivers ...] [--episodes N] [--seed S] [--json]`` drives
   episodes (development seeds 500000..) and scores every CNN frame raw and after the context filter
   (:func:`usan_gym.experiments.perception.measure_drive_context`).
@@ -40,6 +42,7 @@ from usan_gym.experiments.perception import (
     DRIVE_EVAL_SEED,
     DRIVERS,
     measure_drive_context,
+    replay_context_filter,
 )
 from usan_gym.experiments.plots import save_confusion_png
 from usan_gym.training.classification import classification_report
@@ -137,13 +140,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     ev.add_argument("--config", default=None,
                     help="--drive, --tune-filter: the agent's usan.yaml (default: the shipped one); --drive: the USAN "
                          "driver runs it too")
-    ev.add_argument("--out", default=None, help="--drive: also write the JSON to this file")
+    ev.add_argument("--out", default=None, help="--drive, --replay-filter: also write the JSON to this file")
     ev.add_argument("--confidence-edges", nargs="+", type=float, default=None, metavar="P",
                     help="--data: also count frames by the CNN's label and top-probability bin (edges in (0, 1)): "
                          "the context filter's confusion for context_filter.confidence_edges")
     ev.add_argument("--tune-filter", action="store_true",
                     help="--data (a drive-frames set of data seeds): choose the context filter's confidence edges, "
                          "evidence weight and doorway model, k-fold by episode (usan_gym.experiments.filter_tuning)")
+    ev.add_argument("--replay-filter", action="store_true",
+                    help="--data (drive-frames sets): replay the context filter of --config on the recorded frames "
+                         "and score it as --drive does, per env and driver (open loop: the drives are the "
+                         "recorded ones); e.g. a candidate filter on USAN drives of held-out data seeds")
     ev.add_argument("--png", default=None, help="confusion-matrix PNG (default DATA/confusion.png)")
     ev.add_argument("--title", default=None, help="figure title")
     ev.add_argument("--json", action="store_true", help="print one JSON object")
@@ -222,12 +229,17 @@ def cmd_eval_context(args: argparse.Namespace) -> int:
         return _eval_drive(args)
     if args.data is None:
         raise ValueError("eval-context needs --data DIR (or --drive)")
+    if args.replay_filter and (args.tune_filter or args.confidence_edges is not None):
+        raise ValueError("--replay-filter scores the filter of --config; it takes neither --tune-filter nor "
+                         "--confidence-edges")
     edges = None if args.confidence_edges is None else check_confidence_edges(args.confidence_edges)
     model_path = Path(args.model) if args.model else default_model_path()
     model, _ = load_checkpoint(model_path)
     ds = concat_datasets([load_dataset(d) for d in args.data], args.data)
     if args.tune_filter:
         return _tune_filter(args, model, ds)
+    if args.replay_filter:
+        return _replay_filter(args, model, ds)
     probs = predict_probabilities(model, ds.images)  # one pass: Table II and the binned counts
     report = classification_report(ds.labels, probs.argmax(axis=1), CLASS_NAMES)
     png = Path(args.png) if args.png else Path(args.data[0]) / (
@@ -249,12 +261,43 @@ def cmd_eval_context(args: argparse.Namespace) -> int:
     return 0
 
 
+def _drive_frames_period(args: argparse.Namespace, ds: Any) -> float:
+    """The time between two frames [s] of a drive-frames set.
+
+    Raises:
+        ValueError: When the set is not a drive-frames set (its manifest lists no episodes).
+    """
+    if "episodes" not in ds.manifest:
+        raise ValueError(f"{' '.join(args.data)} is not a drive-frames set (its manifest lists no episodes)")
+    return int(ds.manifest["frame_every"]) * SensorSpec().dt
+
+
+def _replay_filter(args: argparse.Namespace, model: Any, ds: Any) -> int:
+    """``eval-context --data DRIVE_FRAMES --replay-filter``: the filter of ``--config`` on recorded frames.
+
+    Raises:
+        ValueError: When a set is not a drive-frames set or stores no content shares.
+    """
+    config = load_selector_config(args.config) if args.config else load_selector_config()
+    period = _drive_frames_period(args, ds)
+    if ds.shares is None:
+        raise ValueError(f"{' '.join(args.data)}: not every set stores content shares (drive frames before "
+                         "version 3), which tell the bare views apart: record it again")
+    result = replay_context_filter(predict_probabilities(model, ds.images), ds.labels, ds.manifest["episodes"],
+                                   period, ds.shares, ds.gaps, config)
+    result["data"] = list(args.data)
+    text = json.dumps(result, indent=2)
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(text + "\n")
+    print(text if args.json else format_drive_table(result))
+    return 0
+
+
 def _tune_filter(args: argparse.Namespace, model: Any, ds: Any) -> int:
     """``eval-context --data DRIVE_FRAMES --tune-filter``: :mod:`usan_gym.experiments.filter_tuning`."""
     config = load_selector_config(args.config) if args.config else load_selector_config()
-    if "episodes" not in ds.manifest:
-        raise ValueError(f"{' '.join(args.data)} is not a drive-frames set (its manifest lists no episodes)")
-    period = int(ds.manifest["frame_every"]) * SensorSpec().dt
+    period = _drive_frames_period(args, ds)
     result = tune_context_filter(model, ds.images, ds.labels, ds.manifest["episodes"], period, config, gaps=ds.gaps)
     if args.json:
         print(json.dumps(result, indent=2))
@@ -309,17 +352,22 @@ def format_drive_table(result: dict[str, Any]) -> str:
     The last two columns: the share of frames that show nothing of their region and the filtered accuracy
     on them (``per_view``).
     """
-    lines = [f"drives: {', '.join(result['drivers'])}, {result['episodes']} episode(s) each, seeds "
-             f"{result['seeds'][0]}-{result['seeds'][1]}",
+    head = (f"drives: {', '.join(result['drivers'])}, {result['episodes']} episode(s) each, seeds "
+            f"{result['seeds'][0]}-{result['seeds'][1]}" if "seeds" in result else
+            f"filter replayed on {result['frames']} recorded frames of {result['episodes']} episodes "
+            f"({', '.join(result['data'])})")
+    rows = [*result["per_env"].items(), *result.get("per_driver", {}).items(), ("all", result["all"])]
+    lines = [head,
              f"{'env':24s} {'frames':>6s} {'acc raw':>8s} {'filtered':>8s} {'chg/min raw':>11s} {'filtered':>8s} "
              f"{'truth':>6s} {'bare':>5s} {'filt.':>6s}"]
-    for name, r in [*result["per_env"].items(), ("all", result["all"])]:
+    for name, r in rows:
         c, bare = r["changes_per_min"], r["per_view"]["bare"]
         bare_acc = "-" if bare["filtered"] is None else f"{bare['filtered']:.3f}"
         lines.append(f"{name:24s} {r['frames']:6d} {r['accuracy_raw']:8.3f} {r['accuracy_filtered']:8.3f} "
                      f"{c['raw']:11.1f} {c['filtered']:8.1f} {c['truth']:6.1f} "
                      f"{bare['frames'] / max(r['frames'], 1):5.2f} {bare_acc:>6s}")
-    lines.append(f"CNN + filter: {result['cnn_filter_ms']:.2f} ms per frame")
+    if "cnn_filter_ms" in result:
+        lines.append(f"CNN + filter: {result['cnn_filter_ms']:.2f} ms per frame")
     return "\n".join(lines)
 
 

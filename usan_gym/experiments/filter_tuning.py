@@ -23,7 +23,7 @@ import numpy as np
 from usan_gym.agents.context_cnn import predict_probabilities
 from usan_gym.agents.context_filter import ContextFilter, Doorway, confidence_confusion, filter_sequences, near_doorway
 from usan_gym.agents.usan_config import UsanConfig
-from usan_gym.experiments.perception import changes_per_minute
+from usan_gym.experiments.perception import changes_per_minute, episode_index
 
 #: Candidate confidence edges (empty: the label alone).
 EDGE_CANDIDATES: tuple[tuple[float, ...], ...] = ((), (0.9,), (0.8, 0.95), (0.7, 0.95), (0.6, 0.8, 0.95),
@@ -67,21 +67,6 @@ def fitted_doorway(truth: np.ndarray, gaps: np.ndarray, starts: np.ndarray, max_
     hold_frames = Doorway(max_gap, hold, 1.0).hold_frames(frame_period)
     near_h, away_h = doorway_hazards(truth, near_doorway(gaps, max_gap, hold_frames, starts), starts, rows)
     return Doorway(max_gap, hold, frame_period / near_h), frame_period / away_h
-
-
-def _episode_index(episodes: Sequence[Mapping[str, Any]], frames: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per frame its episode index and env name, and each episode's first frame, from a drive-frames manifest.
-
-    Raises:
-        ValueError: When the episodes' frame counts do not add up to the set's size.
-    """
-    lengths = np.array([int(e["frames"]) for e in episodes], dtype=np.int64)
-    if lengths.sum() != frames or len(lengths) == 0:
-        raise ValueError(f"the manifest's episodes hold {int(lengths.sum())} frames, the set {frames}: "
-                         "--tune-filter needs a drive-frames set (usan-gym dataset drive-frames)")
-    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
-    return (np.repeat(np.arange(len(lengths)), lengths), np.repeat([str(e["env"]) for e in episodes], lengths),
-            starts)
 
 
 def _held_out_labels(probs: np.ndarray, truth: np.ndarray, episode: np.ndarray, starts: np.ndarray,
@@ -172,7 +157,7 @@ def sweep_context_filter(probs: np.ndarray, truth: np.ndarray, episodes: Sequenc
         raise ValueError(f"gaps must have one value per frame ({len(truth)}), got shape {np.shape(gaps)}")
     doorways = [None if d is None else (float(d[0]), float(d[1])) for d in doorways if d is None or gaps is not None]
     gaps = None if gaps is None else np.asarray(gaps, dtype=np.float64)
-    episode, env, starts = _episode_index(episodes, len(truth))
+    episode, env, starts = episode_index(episodes, len(truth))
     probs = np.asarray(probs, dtype=np.float64)
     truth = np.asarray(truth, dtype=np.int64)
     tour = env == TOUR_ENV

@@ -10,7 +10,7 @@ raw and filtered, label changes per minute, ``usan-gym eval-context --drive``) a
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -28,7 +28,7 @@ from usan_gym.agents.context_cnn import (
     load_checkpoint,
     predict_probabilities,
 )
-from usan_gym.agents.context_filter import doorway_gap, filter_sequences
+from usan_gym.agents.context_filter import ContextFilter, doorway_gap, filter_sequences
 from usan_gym.agents.localization import ObjectTracker, localize_objects
 from usan_gym.agents.selector import load_selector_config
 from usan_gym.agents.usan_agent import build_context_filter
@@ -262,14 +262,80 @@ def measure_drive_context(env_ids: Sequence[str] = DRIVE_EVAL_ENVS, drivers: Seq
     result["cnn_filter_ms"] = cnn_filter_ms(clf, np.concatenate(frames)[0], doorway_gap=float(gaps[0][0]))
     result.update({"seeds": [int(seed), int(seed + episodes - 1)], "drivers": list(drivers), "episodes": int(episodes),
                    "frame_period_s": period, "model": str(model_path or default_model_path()),
-                   "filter": {"dwell_time": config.context_filter.dwell_time, "floor": config.context_filter.floor,
-                              "evidence_weight": config.context_filter.evidence_weight, "hazard_per_frame": cf.h,
-                              "doorway": (None if config.context_filter.doorway is None
-                                          else config.context_filter.doorway.model_dump()),
-                              "doorway_hazard_per_frame": cf.door_h,
-                              "confidence_edges": list(config.context_filter.confidence_edges),
-                              "confusion": [list(r) for r in config.context_filter.confusion]}})
+                   "filter": filter_summary(config, cf)})
     return result
+
+
+def filter_summary(config: UsanConfig, context_filter: ContextFilter) -> dict[str, Any]:
+    """The context filter's parameters (``config.context_filter``) and per-frame hazards, JSON-ready."""
+    cf = config.context_filter
+    return {"dwell_time": cf.dwell_time, "floor": cf.floor, "evidence_weight": cf.evidence_weight,
+            "hazard_per_frame": context_filter.h,
+            "doorway": None if cf.doorway is None else cf.doorway.model_dump(),
+            "doorway_hazard_per_frame": context_filter.door_h, "confidence_edges": list(cf.confidence_edges),
+            "confusion": [list(r) for r in cf.confusion]}
+
+
+def episode_index(episodes: Sequence[Mapping[str, Any]], frames: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per frame its episode index and env name, and each episode's first frame, from a drive-frames manifest.
+
+    Raises:
+        ValueError: When the episodes' frame counts do not add up to the set's size.
+    """
+    lengths = np.array([int(e["frames"]) for e in episodes], dtype=np.int64)
+    if lengths.sum() != frames or len(lengths) == 0:
+        raise ValueError(f"the manifest's episodes hold {int(lengths.sum())} frames, the set {frames}: "
+                         "this needs a drive-frames set (usan-gym dataset drive-frames)")
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    return (np.repeat(np.arange(len(lengths)), lengths), np.repeat([str(e["env"]) for e in episodes], lengths),
+            starts)
+
+
+def replay_context_filter(probs: np.ndarray, truth: np.ndarray, episodes: Sequence[Mapping[str, Any]],
+                          frame_period: float, shares: np.ndarray, gaps: np.ndarray | None = None,
+                          config: UsanConfig | None = None) -> dict[str, Any]:
+    """A configuration's context filter replayed on recorded drive frames, scored as the drive measurement is.
+
+    The frames' CNN outputs are filtered episode by episode as the agent filters them (the same observations
+    and, with a doorway model, hazards from each frame's recorded doorway gap) and scored per env, per driver
+    and over all (:func:`measure_drive_context`'s fields). The drives are the recorded ones, which the
+    filter did not steer: for a candidate filter an open-loop check in seconds on held-out data seeds,
+    before the closed-loop drive measurement.
+
+    Args:
+        probs: CNN probabilities (N, K) of the frames.
+        truth: True visual contexts (N,), index into :data:`CLASS_NAMES`.
+        episodes: The set's manifest episodes in frame order ({"driver", "env", "frames", ...}).
+        frame_period: Time between two frames [s] (``frame_every`` control steps).
+        shares: Content shares (N, 3) (drive frames version 3 on), which tell the bare views apart.
+        gaps: Doorway gaps (N,) [m] (drive frames version 4 on); needed by a filter with a doorway model.
+        config: The agent's configuration (default: the shipped ``usan.yaml``).
+
+    Raises:
+        ValueError: When the episodes do not add up to the frames, or the filter needs gaps the set lacks.
+    """
+    config = config or load_selector_config()
+    _, env, starts = episode_index(episodes, len(truth))
+    driver = np.repeat([str(e["driver"]) for e in episodes], [int(e["frames"]) for e in episodes])
+    cf = build_context_filter(config, frame_period / config.perception.cnn_every)
+    if cf.doorway is not None and gaps is None:
+        raise ValueError("the filter's transitions follow doorways and this set stores no doorway gaps "
+                         "(drive frames before version 4): record it again or use a filter without `doorway`")
+    pred = probs.argmax(axis=1)
+    filtered = filter_sequences(cf.observations(pred, probs.max(axis=1)), cf.likelihood, cf.hazards(gaps, starts),
+                                starts).argmax(axis=1)
+    shows = shows_region(truth, shares)
+
+    def scores(rows: np.ndarray) -> dict[str, Any]:
+        """The scores of the frames ``rows`` (whole episodes), their episodes' starts renumbered."""
+        picked = np.flatnonzero(rows)
+        kept = np.searchsorted(picked, starts[np.isin(starts, picked)])
+        return _scores(pred[rows], filtered[rows], truth[rows], kept, frame_period, shows[rows])
+
+    return {"per_env": {e: scores(env == e) for e in dict.fromkeys(env.tolist())},
+            "per_driver": {d: scores(driver == d) for d in dict.fromkeys(driver.tolist())},
+            "all": scores(np.ones(len(truth), dtype=bool)), "frames": int(len(truth)), "episodes": len(episodes),
+            "frame_period_s": frame_period, "filter": filter_summary(config, cf)}
 
 
 def _box_targets(layout: Any, pose: np.ndarray) -> dict[str, tuple[np.ndarray, list[np.ndarray]]]:
