@@ -168,6 +168,8 @@ def test_drive_measurement_scores_raw_and_filtered_labels() -> None:
     assert 0 <= r["accuracy_raw"] <= 1 and 0 <= r["accuracy_filtered"] <= 1
     assert r["changes_per_min"]["truth"] == 0.0 and out["all"]["frames"] == 10
     views = r["per_view"]
+    low, high = r["accuracy_filtered_ci95"]  # one episode: the interval by episode is the point itself
+    assert low == high == r["accuracy_filtered"]
     assert views["shows_region"]["frames"] + views["bare"]["frames"] == 10
     assert views["bare"]["frames"] == 0  # a hallway frame shows no room's content: it shows its region
     assert views["shows_region"]["filtered"] == r["accuracy_filtered"] and views["bare"]["raw"] is None

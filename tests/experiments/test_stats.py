@@ -3,7 +3,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from usan_gym.experiments.stats import bootstrap_mean_interval, paired_wilcoxon, wilson_interval
+from usan_gym.experiments.perception import accuracy_interval
+from usan_gym.experiments.stats import (
+    bootstrap_mean_interval,
+    bootstrap_ratio_interval,
+    paired_wilcoxon,
+    wilson_interval,
+)
 
 
 @pytest.mark.parametrize(("k", "n", "low", "high"), [
@@ -60,3 +66,32 @@ def test_paired_wilcoxon_detects_a_consistent_shift_and_drops_nan_pairs() -> Non
     assert noise.p_value > 0.01
     with pytest.raises(ValueError, match="length"):
         paired_wilcoxon([1.0], [1.0, 2.0])
+
+
+def test_cluster_bootstrap_of_correlated_frames_covers_the_rate_where_frames_alone_do_not() -> None:
+    """Episodes whose frames are all right or all wrong (a wall misread for the whole drive): the episode
+    bootstrap covers the true accuracy about 95 % of the time, a frame-level interval far less often."""
+    rng = np.random.default_rng(2)
+    cluster_hits = frame_hits = 0
+    for _ in range(200):
+        lengths = rng.integers(10, 50, size=40)
+        right = (rng.random(40) < 0.8) * lengths
+        iv = bootstrap_ratio_interval(right, lengths, rng, resamples=500)
+        cluster_hits += iv.low <= 0.8 <= iv.high
+        naive = wilson_interval(int(right.sum()), int(lengths.sum()))
+        frame_hits += naive.low <= 0.8 <= naive.high
+        assert iv.estimate == pytest.approx(right.sum() / lengths.sum())
+    assert 0.88 <= cluster_hits / 200 <= 0.99 and frame_hits / 200 < 0.6
+
+
+def test_ratio_bootstrap_refuses_bad_clusters_and_the_drive_interval_is_seeded() -> None:
+    with pytest.raises(ValueError, match="two"):
+        bootstrap_ratio_interval([1, 2], [3], np.random.default_rng(0))
+    with pytest.raises(ValueError, match="positive sum"):
+        bootstrap_ratio_interval([0, 0], [0, 0], np.random.default_rng(0))
+    right = np.array([1, 1, 1, 0, 0, 1, 1, 1, 1, 1], dtype=bool)
+    starts = np.array([0, 3, 5])
+    assert accuracy_interval(right, starts) == accuracy_interval(right, starts)  # same drives, same interval
+    assert accuracy_interval(np.ones(9, dtype=bool), starts) == [1.0, 1.0]
+    low, high = accuracy_interval(right, starts)
+    assert low <= 0.8 <= high and high - low > 0.3  # three episodes say little

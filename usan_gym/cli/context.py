@@ -347,9 +347,10 @@ def _eval_drive(args: argparse.Namespace) -> int:
 
 # ----------------------------------------------------------------------------- output
 def format_drive_table(result: dict[str, Any]) -> str:
-    """Per env: frames, accuracy raw / filtered, label changes per minute raw / filtered / truth, bare views.
+    """Per env: frames, accuracy raw / filtered and its 95 % interval, label changes per minute, bare views.
 
-    The last two columns: the share of frames that show nothing of their region and the filtered accuracy
+    The interval resamples episodes (``accuracy_filtered_ci95``); the label changes are raw / filtered / the
+    truth's. The last two columns: the share of frames that show nothing of their region and the filtered accuracy
     on them (``per_view``).
     """
     head = (f"drives: {', '.join(result['drivers'])}, {result['episodes']} episode(s) each, seeds "
@@ -358,13 +359,14 @@ def format_drive_table(result: dict[str, Any]) -> str:
             f"({', '.join(result['data'])})")
     rows = [*result["per_env"].items(), *result.get("per_driver", {}).items(), ("all", result["all"])]
     lines = [head,
-             f"{'env':24s} {'frames':>6s} {'acc raw':>8s} {'filtered':>8s} {'chg/min raw':>11s} {'filtered':>8s} "
-             f"{'truth':>6s} {'bare':>5s} {'filt.':>6s}"]
+             f"{'env':24s} {'frames':>6s} {'acc raw':>8s} {'filtered':>8s} {'95 % (episodes)':>15s} "
+             f"{'chg/min raw':>11s} {'filtered':>8s} {'truth':>6s} {'bare':>5s} {'filt.':>6s}"]
     for name, r in rows:
         c, bare = r["changes_per_min"], r["per_view"]["bare"]
         bare_acc = "-" if bare["filtered"] is None else f"{bare['filtered']:.3f}"
+        low, high = r["accuracy_filtered_ci95"]
         lines.append(f"{name:24s} {r['frames']:6d} {r['accuracy_raw']:8.3f} {r['accuracy_filtered']:8.3f} "
-                     f"{c['raw']:11.1f} {c['filtered']:8.1f} {c['truth']:6.1f} "
+                     f"{f'[{low:.3f}, {high:.3f}]':>15s} {c['raw']:11.1f} {c['filtered']:8.1f} {c['truth']:6.1f} "
                      f"{bare['frames'] / max(r['frames'], 1):5.2f} {bare_acc:>6s}")
     if "cnn_filter_ms" in result:
         lines.append(f"CNN + filter: {result['cnn_filter_ms']:.2f} ms per frame")

@@ -34,6 +34,7 @@ from usan_gym.agents.selector import load_selector_config
 from usan_gym.agents.usan_agent import build_context_filter
 from usan_gym.agents.usan_config import UsanConfig
 from usan_gym.experiments.runner import make_agent
+from usan_gym.experiments.stats import bootstrap_ratio_interval
 from usan_gym.geometry import point_segment_distance, polygon_edges, world_to_frame
 from usan_gym.seeds import check_not_evaluation
 from usan_gym.views import content_table, frame_shares, shows_region
@@ -142,6 +143,21 @@ def dwell_time(labels: np.ndarray, starts: np.ndarray, frame_period: float) -> f
     return float(len(y) * frame_period / max(int(cuts.sum()), 1))
 
 
+def accuracy_interval(right: np.ndarray, starts: np.ndarray, resamples: int = 2000) -> list[float]:
+    """95 % interval [low, high] of the frame accuracy of drives cut into episodes at ``starts``.
+
+    The episodes are resampled (:func:`~usan_gym.experiments.stats.bootstrap_ratio_interval`): a drive's
+    frames are correlated, so the frames alone would give an interval far too narrow. Seeded (generator 0),
+    so the same drives give the same interval.
+    """
+    right = np.asarray(right, dtype=np.float64)
+    starts = np.asarray(starts, dtype=np.int64)
+    episode = np.searchsorted(starts, np.arange(len(right)), side="right") - 1
+    ci = bootstrap_ratio_interval(np.bincount(episode, weights=right, minlength=len(starts)),
+                                  np.bincount(episode, minlength=len(starts)), np.random.default_rng(0), resamples)
+    return [ci.low, ci.high]
+
+
 def _view_scores(pred: np.ndarray, filtered: np.ndarray, truth: np.ndarray, shows: np.ndarray) -> dict[str, Any]:
     """Frames and accuracy raw / filtered of the frames that show their region and of the bare ones."""
     out = {}
@@ -162,7 +178,8 @@ def _scores(pred: np.ndarray, filtered: np.ndarray, truth: np.ndarray, starts: n
                                   "filtered": float(np.mean(filtered[truth == c] == c))} for c in np.unique(truth)}
     return {
         "frames": int(len(truth)), "accuracy_raw": float(np.mean(pred == truth)),
-        "accuracy_filtered": float(np.mean(filtered == truth)), "per_class": per_class,
+        "accuracy_filtered": float(np.mean(filtered == truth)),
+        "accuracy_filtered_ci95": accuracy_interval(filtered == truth, starts), "per_class": per_class,
         "per_view": _view_scores(pred, filtered, truth, shows),
         "changes_per_min": {"raw": changes_per_minute(pred, starts, frame_period),
                             "filtered": changes_per_minute(filtered, starts, frame_period),

@@ -3,7 +3,8 @@
 - Rates (success, collision, timeout) get the Wilson score interval, which stays inside [0, 1] and
   is honest at 0 or n successes, where the normal approximation collapses to a point.
 - Metric means get a percentile bootstrap interval (resampling episodes with replacement; vectorized:
-  one (resamples x n) index matrix).
+  one (resamples x n) index matrix); a ratio of sums (frame accuracy over episodes of different lengths)
+  gets the same by cluster (:func:`bootstrap_ratio_interval`).
 - Two agents on the same seeds are compared per episode with the Wilcoxon signed-rank test on the
   paired differences (zero differences dropped, as scipy's default ``zero_method="wilcox"``; a pair
   with no non-zero difference has p = 1: the data show no difference).
@@ -75,6 +76,37 @@ def bootstrap_mean_interval(values: Sequence[float] | np.ndarray, rng: np.random
     alpha = 0.5 * (1.0 - level)
     low, high = np.quantile(means, [alpha, 1.0 - alpha])
     return Interval(float(x.mean()), float(low), float(high))
+
+
+def bootstrap_ratio_interval(numerators: Sequence[float] | np.ndarray, denominators: Sequence[float] | np.ndarray,
+                             rng: np.random.Generator, resamples: int = 2000, level: float = 0.95) -> Interval:
+    """Ratio of sums with a percentile bootstrap interval over clusters (e.g. frames right / frames, by episode).
+
+    Frames of one episode are not independent (a misread wall stays misread for seconds), so the clusters,
+    not the frames, are resampled: each resample draws clusters with replacement and takes
+    sum(numerators) / sum(denominators) of the draw.
+
+    Args:
+        numerators: Per-cluster counts (K,), e.g. frames read right in each episode.
+        denominators: Per-cluster totals (K,) >= 0 with a positive sum, e.g. frames in each episode.
+        rng: The generator (explicit, so a result is reproducible).
+        resamples: Bootstrap resamples.
+        level: Coverage of the interval.
+
+    Raises:
+        ValueError: For samples of different lengths, or totals that are negative or sum to 0.
+    """
+    num, den = np.asarray(numerators, dtype=np.float64), np.asarray(denominators, dtype=np.float64)
+    if num.shape != den.shape or num.ndim != 1:
+        raise ValueError(f"numerators and denominators must be two (K,) arrays, got {num.shape} and {den.shape}")
+    if np.any(den < 0) or den.sum() <= 0:
+        raise ValueError("denominators must be >= 0 with a positive sum")
+    draw = rng.integers(0, num.size, size=(resamples, num.size))
+    totals = den[draw].sum(axis=1)
+    ratios = num[draw].sum(axis=1)[totals > 0] / totals[totals > 0]  # a draw of empty clusters has no ratio
+    alpha = 0.5 * (1.0 - level)
+    low, high = np.quantile(ratios, [alpha, 1.0 - alpha])
+    return Interval(float(num.sum() / den.sum()), float(low), float(high))
 
 
 @dataclass(frozen=True)
