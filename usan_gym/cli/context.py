@@ -286,12 +286,7 @@ def _replay_filter(args: argparse.Namespace, model: Any, ds: Any) -> int:
     result = replay_context_filter(predict_probabilities(model, ds.images), ds.labels, ds.manifest["episodes"],
                                    period, ds.shares, ds.gaps, config)
     result["data"] = list(args.data)
-    text = json.dumps(result, indent=2)
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(text + "\n")
-    print(text if args.json else format_drive_table(result))
-    return 0
+    return _report_drive_scores(args, result)
 
 
 def _tune_filter(args: argparse.Namespace, model: Any, ds: Any) -> int:
@@ -334,14 +329,16 @@ def _eval_drive(args: argparse.Namespace) -> int:
     config = None if args.config is None else load_selector_config(args.config)
     result = measure_drive_context(args.envs, args.drivers, args.episodes, args.seed, args.max_steps,
                                    model_path=args.model, config=config, progress=True)
+    return _report_drive_scores(args, result)
+
+
+def _report_drive_scores(args: argparse.Namespace, result: dict[str, Any]) -> int:
+    """Write the drive scores' JSON to ``--out`` (when given) and print it (``--json``) or the table."""
     text = json.dumps(result, indent=2)
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(text + "\n")
-    if args.json:
-        print(text)
-        return 0
-    print(format_drive_table(result))
+    print(text if args.json else format_drive_table(result))
     return 0
 
 

@@ -33,7 +33,7 @@ from usan_gym.agents.localization import ObjectTracker, localize_objects
 from usan_gym.agents.selector import load_selector_config
 from usan_gym.agents.usan_agent import build_context_filter
 from usan_gym.agents.usan_config import UsanConfig
-from usan_gym.experiments.runner import make_agent
+from usan_gym.experiments.runner import make_agent, usan_agent
 from usan_gym.experiments.stats import bootstrap_ratio_interval
 from usan_gym.geometry import point_segment_distance, polygon_edges, world_to_frame
 from usan_gym.seeds import check_not_evaluation
@@ -62,8 +62,7 @@ def make_driver(driver: str, env: gym.Env, seed: int, config: UsanConfig | None 
     if driver == "goal_seeker":
         return agents.GoalSeekingAgent(env.unwrapped.limits)
     if driver == "usan" and config is not None:
-        return agents.UsanAgent.pretrained(limits=env.unwrapped.limits,
-                                           sensors=SensorSpec.from_scenario(env.unwrapped.scenario), config=config)
+        return usan_agent(env, seed, config=config)
     return make_agent(driver, env, seed)
 
 
@@ -332,8 +331,8 @@ def replay_context_filter(probs: np.ndarray, truth: np.ndarray, episodes: Sequen
         ValueError: When the episodes do not add up to the frames, or the filter needs gaps the set lacks.
     """
     config = config or load_selector_config()
-    _, env, starts = episode_index(episodes, len(truth))
-    driver = np.repeat([str(e["driver"]) for e in episodes], [int(e["frames"]) for e in episodes])
+    episode, env, starts = episode_index(episodes, len(truth))
+    driver = np.array([str(e["driver"]) for e in episodes])[episode]
     cf = build_context_filter(config, frame_period / config.perception.cnn_every)
     if cf.doorway is not None and gaps is None:
         raise ValueError("the filter's transitions follow doorways and this set stores no doorway gaps "

@@ -73,8 +73,8 @@ def _sensors(env: gym.Env) -> SensorSpec:
     return SensorSpec.from_scenario(env.unwrapped.scenario)
 
 
-def _usan(env: gym.Env, seed: int, **kwargs: Any) -> Agent:
-    """The USAN agent (shipped CNN and SVM) for the env's robot; ``kwargs`` pick an ablation."""
+def usan_agent(env: gym.Env, seed: int, **kwargs: Any) -> Agent:
+    """The USAN agent (shipped CNN and SVM) for the env's robot; ``kwargs`` pick an ablation or a ``config``."""
     return UsanAgent.pretrained(limits=env.unwrapped.limits, sensors=_sensors(env), **kwargs)
 
 
@@ -101,14 +101,14 @@ def _sb3(algo: str) -> Callable[[gym.Env, int], Agent]:
 
 #: Agent name -> factory(env, seed). The ``usan_*`` variants are the ablations (docs/architecture.md, "Baselines").
 AGENT_FACTORIES: dict[str, Callable[[gym.Env, int], Agent]] = {
-    "usan": _usan,
-    "usan_oracle": lambda env, seed: _usan(env, seed, context_source="oracle"),
-    "usan_weighted_sum": lambda env, seed: _usan(env, seed, method="weighted_sum"),
-    "usan_all_objectives": lambda env, seed: _usan(env, seed, selection="all_objectives"),
-    "usan_no_social": lambda env, seed: _usan(env, seed, selection="no_social"),
-    "usan_fixed_context": lambda env, seed: _usan(env, seed, selection="fixed"),
-    "usan_shuffled_context": lambda env, seed: _usan(env, seed, selection="shuffled"),
-    "usan_no_route": lambda env, seed: _usan(env, seed, social_detours=False),
+    "usan": usan_agent,
+    "usan_oracle": lambda env, seed: usan_agent(env, seed, context_source="oracle"),
+    "usan_weighted_sum": lambda env, seed: usan_agent(env, seed, method="weighted_sum"),
+    "usan_all_objectives": lambda env, seed: usan_agent(env, seed, selection="all_objectives"),
+    "usan_no_social": lambda env, seed: usan_agent(env, seed, selection="no_social"),
+    "usan_fixed_context": lambda env, seed: usan_agent(env, seed, selection="fixed"),
+    "usan_shuffled_context": lambda env, seed: usan_agent(env, seed, selection="shuffled"),
+    "usan_no_route": lambda env, seed: usan_agent(env, seed, social_detours=False),
     # The planner baselines go for USAN's join goal in JoinGroup / JoinQueue; dwa_literal_goal for the literal goal.
     "dwa": lambda env, seed: DwaAgent(env.unwrapped.limits, _sensors(env), agents.JoinGoal()),
     "dwa_literal_goal": _dwa,
